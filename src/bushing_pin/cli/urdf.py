@@ -1,0 +1,50 @@
+"""``bushing-pin urdf``: regenerate the URDF from the xacro template."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from bushing_pin.description import default_urdf_path, is_stale, write_urdf
+from bushing_pin.dimensions import ManipulatorSpec
+
+EXAMPLES = """examples:
+  bushing-pin urdf                      # rewrite urdf/bushing_manipulator.urdf
+  bushing-pin urdf --check              # exit 1 if the committed URDF is stale
+  bushing-pin urdf -o arm.urdf --set h5=1.65 --set boom_translation.upper=2.4
+
+names for --set: h1 h5 d5 d6 a7 d7 (m) and JOINT.lower|upper|velocity|effort
+(m or rad, m/s or rad/s, N or N m) for the joints longitudinal_slide,
+horizontal_slide, vertical_lift, turntable, luffing, boom_translation,
+hook_telescope.
+"""
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``urdf`` subcommand."""
+    p = sub.add_parser("urdf", help="regenerate the URDF from xacro/ (atomic write)",
+                       description=__doc__, epilog=EXAMPLES,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("-o", "--output", type=Path, default=None,
+                   help=f"output file (default: {default_urdf_path().name} in urdf/)")
+    p.add_argument("--set", dest="assignments", action="append", default=[], metavar="NAME=VALUE",
+                   help="override a dimension (m) or a joint limit (SI); repeatable")
+    p.add_argument("--check", action="store_true",
+                   help="write nothing; exit 1 if the output file differs from a fresh rendering")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Render (or check) the URDF; returns the exit status."""
+    spec = ManipulatorSpec().with_overrides(args.assignments)
+    target = args.output or default_urdf_path()
+    if args.check:
+        if is_stale(target, spec):
+            print(f"{target} is stale: run `bushing-pin urdf` to regenerate it", file=sys.stderr)
+            return 1
+        print(f"{target} is up to date")
+        return 0
+    path = write_urdf(target, spec)
+    print(f"wrote {path}")
+    return 0

@@ -1,0 +1,43 @@
+"""Domain exceptions of bushing-pin.
+
+Every error that a user can cause derives from :class:`BushingPinError`, so a
+caller (and the CLI) can catch one class. Messages name the offending value and
+the allowed range.
+"""
+
+from __future__ import annotations
+
+
+class BushingPinError(Exception):
+    """Base class of every bushing-pin error caused by input or by the task."""
+
+
+class InvalidParameter(BushingPinError, ValueError):
+    """A value is out of its allowed range, of the wrong shape, or not a number."""
+
+
+class UnknownName(InvalidParameter, KeyError):
+    """A joint, frame or parameter name that the model does not have."""
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.args[0]) if self.args else ""
+
+
+class Unreachable(BushingPinError):
+    """A target that no configuration within the joint limits reaches."""
+
+
+class DegenerateInput(BushingPinError, ValueError):
+    """Input that carries too little information (too few points, a line, a plane)."""
+
+
+class MalformedFile(BushingPinError, ValueError):
+    """A file that cannot be read: wrong header, bad number, missing column."""
+
+
+class ConvergenceError(BushingPinError, RuntimeError):
+    """An iterative solver that did not reach its tolerance."""
+
+
+class CollisionError(BushingPinError):
+    """A planned motion that makes two bodies collide."""

@@ -1,0 +1,292 @@
+"""The manipulator as a Pinocchio model: names, limits, FK, Jacobians.
+
+:class:`Manipulator` wraps ``pinocchio.Model`` and ``pinocchio.Data`` of the URDF
+(the committed one, a given file, or a fresh rendering of a
+:class:`~bushing_pin.dimensions.ManipulatorSpec`). Configurations ``q`` are
+always in the model's joint order, metres for prismatic and radians for
+revolute joints, shape ``(nq,)``.
+
+Naming follows Pinocchio: ``oMf`` is a frame's placement in the base (world)
+frame; Jacobians map ``dq`` to a 6-D spatial velocity ``[v; w]``.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import pinocchio as pin
+
+from bushing_pin.description import default_urdf_path, render_urdf
+from bushing_pin.dimensions import Dimensions, ManipulatorSpec
+from bushing_pin.errors import InvalidParameter, MalformedFile, UnknownName
+
+#: Name of the paper's tool frame (the lower hook's rope mouth).
+TOOL_FRAME = "hook_tcp"
+
+ReferenceFrame = Literal["local", "world", "local_world_aligned"]
+_REFERENCE = {
+    "local": pin.ReferenceFrame.LOCAL,
+    "world": pin.ReferenceFrame.WORLD,
+    "local_world_aligned": pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
+}
+
+
+@dataclass(frozen=True)
+class JointInfo:
+    """One actuated joint.
+
+    Attributes:
+        name: joint name as in the URDF.
+        kind: ``"prismatic"`` or ``"revolute"``.
+        lower: lower limit (m or rad).
+        upper: upper limit (m or rad).
+        velocity: velocity limit (m/s or rad/s).
+        effort: effort limit (N or N m).
+    """
+
+    name: str
+    kind: str
+    lower: float
+    upper: float
+    velocity: float
+    effort: float
+
+
+class Manipulator:
+    """Pinocchio model of the replacement manipulator (or of any serial URDF).
+
+    Args:
+        model: a Pinocchio model whose joints are all 1-DoF (nq == nv).
+        source: where the model came from (for messages).
+    """
+
+    def __init__(self, model: pin.Model, source: str = "<model>") -> None:
+        if model.nq != model.nv:
+            raise InvalidParameter(f"{source}: only 1-DoF joints are supported (nq={model.nq}, nv={model.nv})")
+        self.model = model
+        self.data = model.createData()
+        self.source = source
+
+    # ----------------------------------------------------------------- loading
+    @classmethod
+    def from_urdf(cls, path: str | os.PathLike[str] | None = None) -> Manipulator:
+        """Load a URDF file (default: the committed ``urdf/bushing_manipulator.urdf``).
+
+        Raises:
+            MalformedFile: the file is missing or Pinocchio cannot parse it.
+        """
+        target = Path(path) if path is not None else default_urdf_path()
+        if not target.is_file():
+            raise MalformedFile(f"URDF {target} does not exist")
+        try:
+            model = pin.buildModelFromUrdf(str(target))
+        except (RuntimeError, ValueError) as exc:
+            raise MalformedFile(f"Pinocchio cannot read URDF {target}: {exc}") from exc
+        return cls(model, str(target))
+
+    @classmethod
+    def from_xml(cls, urdf_xml: str, source: str = "<urdf string>") -> Manipulator:
+        """Build from URDF text.
+
+        Raises:
+            MalformedFile: Pinocchio cannot parse the text.
+        """
+        try:
+            model = pin.buildModelFromXML(urdf_xml)
+        except (RuntimeError, ValueError) as exc:
+            raise MalformedFile(f"Pinocchio cannot read {source}: {exc}") from exc
+        return cls(model, source)
+
+    @classmethod
+    def from_spec(cls, spec: ManipulatorSpec | None = None) -> Manipulator:
+        """Render the xacro with ``spec`` (default dimensions) and build the model."""
+        return cls.from_xml(render_urdf(spec or ManipulatorSpec()), "<rendered xacro>")
+
+    # ------------------------------------------------------------------ names
+    @property
+    def nq(self) -> int:
+        """Number of joints (configuration size)."""
+        return int(self.model.nq)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Actuated joint names in configuration order."""
+        return tuple(self.model.names[1:])
+
+    @property
+    def frame_names(self) -> tuple[str, ...]:
+        """All frame names of the model (links, joints, fixed frames)."""
+        return tuple(f.name for f in self.model.frames)
+
+    @property
+    def joints(self) -> tuple[JointInfo, ...]:
+        """Joint names, kinds and limits in configuration order."""
+        out = []
+        for j in range(1, self.model.njoints):
+            idx = self.model.joints[j].idx_q
+            out.append(
+                JointInfo(
+                    name=self.model.names[j],
+                    kind=joint_kind(self.model.joints[j]),
+                    lower=float(self.model.lowerPositionLimit[idx]),
+                    upper=float(self.model.upperPositionLimit[idx]),
+                    velocity=float(self.model.velocityLimit[idx]),
+                    effort=float(self.model.effortLimit[idx]),
+                )
+            )
+        return tuple(out)
+
+    @property
+    def lower(self) -> np.ndarray:
+        """Lower position limits, shape ``(nq,)`` (m or rad)."""
+        return np.array(self.model.lowerPositionLimit, dtype=float)
+
+    @property
+    def upper(self) -> np.ndarray:
+        """Upper position limits, shape ``(nq,)`` (m or rad)."""
+        return np.array(self.model.upperPositionLimit, dtype=float)
+
+    @property
+    def velocity_limit(self) -> np.ndarray:
+        """Velocity limits, shape ``(nq,)`` (m/s or rad/s)."""
+        return np.array(self.model.velocityLimit, dtype=float)
+
+    def joint_index(self, name: str) -> int:
+        """Index of joint ``name`` in ``q`` (0-based).
+
+        Raises:
+            UnknownName: no such joint.
+        """
+        if not self.model.existJointName(name):
+            raise UnknownName(f"unknown joint {name!r}; joints: {', '.join(self.joint_names)}")
+        return int(self.model.joints[self.model.getJointId(name)].idx_q)
+
+    def frame_id(self, name: str) -> int:
+        """Pinocchio frame id of ``name``.
+
+        Raises:
+            UnknownName: no such frame.
+        """
+        if not self.model.existFrame(name):
+            raise UnknownName(f"unknown frame {name!r}; frames include {TOOL_FRAME}, upper_hook, "
+                              "lower_scanner, upper_scanner and every link")
+        return int(self.model.getFrameId(name))
+
+    # --------------------------------------------------------- configurations
+    def check_configuration(self, q: np.ndarray, *, within_limits: bool = False) -> np.ndarray:
+        """Validate ``q`` and return it as a float array of shape ``(nq,)``.
+
+        Args:
+            q: configuration (m, rad).
+            within_limits: also require lower <= q <= upper.
+
+        Raises:
+            InvalidParameter: wrong shape, NaN/inf, or (optionally) outside limits.
+        """
+        arr = np.asarray(q, dtype=float)
+        if arr.shape != (self.nq,):
+            raise InvalidParameter(f"configuration must have shape ({self.nq},), got {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise InvalidParameter(f"configuration has NaN or inf: {arr.tolist()}")
+        if within_limits:
+            for info, value in zip(self.joints, arr):
+                if not info.lower - 1e-12 <= value <= info.upper + 1e-12:
+                    raise InvalidParameter(
+                        f"{info.name} = {value:.6g} is outside its limits [{info.lower:.6g}, {info.upper:.6g}]"
+                    )
+        return arr
+
+    def neutral(self) -> np.ndarray:
+        """The closed (zero) configuration, shape ``(nq,)``."""
+        return np.array(pin.neutral(self.model), dtype=float)
+
+    def random_configuration(self, rng: np.random.Generator | int | None = None, n: int | None = None) -> np.ndarray:
+        """Uniform random configuration(s) within the joint limits.
+
+        Args:
+            rng: a NumPy generator or a seed (no global state is used).
+            n: number of samples; ``None`` returns a single ``(nq,)`` array.
+
+        Returns:
+            ``(nq,)`` or ``(n, nq)`` array (m, rad).
+        """
+        gen = np.random.default_rng(rng)
+        size = (self.nq,) if n is None else (int(n), self.nq)
+        return gen.uniform(self.lower, self.upper, size=size)
+
+    # ------------------------------------------------------------ kinematics
+    def frame_placement(self, q: np.ndarray, frame: str = TOOL_FRAME) -> pin.SE3:
+        """Placement ``oMf`` of ``frame`` in the base frame at ``q``.
+
+        Args:
+            q: configuration, shape ``(nq,)`` (m, rad).
+            frame: frame name (default ``hook_tcp``).
+
+        Returns:
+            ``pin.SE3``: rotation (3, 3) and translation (3,) in metres, base frame.
+        """
+        fid = self.frame_id(frame)
+        qa = self.check_configuration(q)
+        pin.framesForwardKinematics(self.model, self.data, qa)
+        return pin.SE3(self.data.oMf[fid])
+
+    def frame_placements(self, q: np.ndarray, frames: tuple[str, ...]) -> dict[str, pin.SE3]:
+        """Placements of several frames at ``q`` from one FK pass."""
+        ids = {name: self.frame_id(name) for name in frames}
+        pin.framesForwardKinematics(self.model, self.data, self.check_configuration(q))
+        return {name: pin.SE3(self.data.oMf[fid]) for name, fid in ids.items()}
+
+    def frame_jacobian(self, q: np.ndarray, frame: str = TOOL_FRAME,
+                       reference: ReferenceFrame = "local_world_aligned") -> np.ndarray:
+        """Frame Jacobian, shape ``(6, nq)``, rows ``[v; w]``.
+
+        Args:
+            q: configuration, shape ``(nq,)`` (m, rad).
+            frame: frame name.
+            reference: ``"local"`` (velocity of the frame origin and angular
+                velocity, both in the frame's axes), ``"world"`` (spatial
+                velocity at the base origin, base axes: the POE space
+                Jacobian), or ``"local_world_aligned"`` (velocity of the frame
+                origin and angular velocity in base axes).
+
+        Returns:
+            Jacobian in m/s and rad/s per unit joint speed.
+        """
+        if reference not in _REFERENCE:
+            raise InvalidParameter(f"reference must be one of {sorted(_REFERENCE)}, got {reference!r}")
+        fid = self.frame_id(frame)
+        qa = self.check_configuration(q)
+        return np.array(pin.computeFrameJacobian(self.model, self.data, qa, fid, _REFERENCE[reference]))
+
+    # ------------------------------------------------------------- geometry
+    def dimensions(self) -> Dimensions:
+        """Read the paper's dimensions back from the joint placements (m).
+
+        Valid for the nominal manipulator (joint frames aligned with S at q = 0);
+        IK, scan and load use this instead of re-typing numbers.
+        """
+        jp = {self.model.names[j]: self.model.jointPlacements[j].translation for j in range(1, self.model.njoints)}
+        try:
+            h1 = jp["horizontal_slide"][2] + jp["vertical_lift"][2] + jp["turntable"][2]
+            h5 = jp["luffing"][2]
+            d5 = -jp["luffing"][1]
+            d6 = jp["boom_translation"][1]
+            a7 = -jp["hook_telescope"][0]
+            d7 = -jp["hook_telescope"][1]
+        except KeyError as exc:
+            raise UnknownName(f"{self.source} is not the bushing manipulator: no joint {exc}") from None
+        return Dimensions(h1=float(h1), h5=float(h5), d5=float(d5), d6=float(d6), a7=float(a7), d7=float(d7))
+
+
+def joint_kind(joint: pin.JointModel) -> str:
+    """``"revolute"`` or ``"prismatic"`` for a 1-DoF Pinocchio joint model."""
+    short = joint.shortname()
+    if short.startswith("JointModelR"):
+        return "revolute"
+    if short.startswith("JointModelP"):
+        return "prismatic"
+    raise InvalidParameter(f"unsupported joint type {short}")
