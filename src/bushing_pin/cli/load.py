@@ -1,0 +1,86 @@
+"""``bushing-pin load``: hook wrenches and deflection for a payload split between the two hooks."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from bushing_pin.cli._common import add_urdf_option, load_manipulator
+from bushing_pin.load.fit import PAPER_FEA, default_fit, fea_configuration
+from bushing_pin.load.loadcase import HOOK_FRAMES, PAPER_G, LoadCase
+from bushing_pin.load.stiffness import compliance_geometry
+
+EXAMPLES = """examples:
+  bushing-pin load --ratio 2:1
+  bushing-pin load --ratio 1:1 --mass 1200 --json
+  bushing-pin load --ratio 3:2 --q 0.04 1.41 0 -0.1185 0.4858 1.73 0.5 --breakdown
+"""
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``load`` subcommand."""
+    p = sub.add_parser("load", help="hook wrenches and elastic deflection under the bushing (paper Sec. 3.4)",
+                       description=__doc__ + " Default configuration: the paper's FEA case (maximum arm length, "
+                       "boom parallel to the bushing axis).", epilog=EXAMPLES,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--ratio", default="1:1", help="load split LOWER:UPPER between hook_tcp and upper_hook "
+                   "(e.g. 1:1, 2:1, 0.6:0.4; default 1:1)")
+    p.add_argument("--mass", type=float, default=1700.0, help="payload mass in kg (default 1700)")
+    p.add_argument("--g", type=float, default=PAPER_G, help=f"gravity in m/s^2 (default {PAPER_G}, the paper's)")
+    p.add_argument("--safety-factor", type=float, default=1.5, help="multiplies the weight (-, default 1.5)")
+    p.add_argument("--q", type=float, nargs=7, metavar="Q", default=None,
+                   help="configuration q1..q7 (m, rad) instead of the FEA configuration")
+    p.add_argument("--breakdown", action="store_true", help="list the deflection caused by each joint and segment")
+    p.add_argument("--json", action="store_true", help="print JSON (SI units) instead of tables")
+    add_urdf_option(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print the load case, the stiffness fit and the deflection of both hooks."""
+    arm = load_manipulator(args)
+    load = LoadCase.from_ratio(args.ratio, args.mass, g=args.g, safety_factor=args.safety_factor)
+    fit = default_fit(arm)
+    q = fea_configuration(arm) if args.q is None else arm.check_configuration(np.array(args.q))
+    W = load.wrenches()
+    D = fit.model.deflection(arm, q, W)
+    contrib = fit.model.contributions(compliance_geometry(arm, q), W) if args.breakdown else {}
+    paper = PAPER_FEA.get(load.ratio_text) if abs(load.total_force - 25500.0) < 1e-6 and args.q is None else None
+    if args.json:
+        out = {"load": load.to_dict(), "q": q.tolist(), "fea_configuration": args.q is None,
+               "deflection": {f: {"displacement_m": D[k, :3].tolist(), "rotation_rad": D[k, 3:].tolist(),
+                                  "norm_m": float(np.linalg.norm(D[k, :3]))} for k, f in enumerate(HOOK_FRAMES)},
+               "stiffness_fit": fit.to_dict()}
+        if paper:
+            out["paper_fea_m"] = {"total": paper[0], "x": paper[1]}
+        if contrib:
+            out["breakdown_m"] = {k: v[:, :3].tolist() for k, v in contrib.items()}
+        print(json.dumps(out, indent=2))
+        return 0
+    lower, upper = load.forces
+    print(f"load case: {load.mass:g} kg x {load.g:g} m/s^2 x {load.safety_factor:g} = {load.total_force:.1f} N, "
+          f"split {load.ratio_text} (lower:upper)")
+    print(f"  hook_tcp   {lower:10.1f} N   upper_hook {upper:10.1f} N   (along gravity, -z of base_link)")
+    where = "FEA configuration (maximum arm length)" if args.q is None else "given configuration"
+    print(f"{where}: q = [" + ", ".join(f"{v:.4f}" for v in q) + "] (m, rad)")
+    print("  frame        dx (mm)    dy (mm)    dz (mm)   |d| (mm)   rot (mrad)")
+    for k, f in enumerate(HOOK_FRAMES):
+        d = D[k, :3] * 1e3
+        print(f"  {f:<10} {d[0]:10.4f} {d[1]:10.4f} {d[2]:10.4f} {np.linalg.norm(d):10.4f} "
+              f"{np.linalg.norm(D[k, 3:]) * 1e3:10.4f}")
+    if paper:
+        print(f"  paper FEA:  max deformation {paper[0] * 1e3:.4f} mm, along x {paper[1] * 1e3:.6f} mm "
+              f"(model hook_tcp: {np.linalg.norm(D[0, :3]) * 1e3:.4f} mm, {abs(D[0, 0]) * 1e3:.6f} mm)")
+    print(f"stiffness fit to the FEA: worst relative error {fit.max_relative_error:.2e}; "
+          f"section stiffness x{1 / fit.scales['main_boom_sections']:.2f} (main boom), "
+          f"x{1 / fit.scales['hook_boom_sections']:.2f} (hook boom) of nominal; cylinders "
+          + ", ".join(f"{n.split(':')[1]} {1 / fit.model.theta[fit.model.names.index(n)] / 1e6:.2f} MN/m"
+                      for n in ("joint:boom_translation", "joint:hook_telescope")))
+    if contrib:
+        print("breakdown (hook_tcp | upper_hook, mm):")
+        for name, v in contrib.items():
+            a, b = v[0, :3] * 1e3, v[1, :3] * 1e3
+            print(f"  {name:<28} " + " ".join(f"{x:8.4f}" for x in a) + "  | " + " ".join(f"{x:8.4f}" for x in b))
+    return 0

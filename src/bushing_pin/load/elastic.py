@@ -1,0 +1,358 @@
+"""Elastic calibration (beyond the paper): identify the compliances, then compensate the path.
+
+1. **Campaign** (:func:`simulate_campaign`): the hooks of a *true* robot (the
+   default stiffness with every compliance perturbed) are measured with and
+   without load at several configurations and loads, with isotropic Gaussian
+   noise (default 0.05 mm per coordinate and per measurement, so a deflection
+   carries sqrt(2) x 0.05 mm).
+2. **Identification** (:func:`identify`): the deflection is linear in the
+   compliance vector ``theta`` (``delta = Phi(q, F) theta``,
+   :meth:`StiffnessModel.regressor`), so this is linear least squares. Columns
+   are scaled by the prior (``theta = theta_prior * x``); the SVD gives the rank
+   and condition number, QR with column pivoting picks the *base* (separable)
+   parameters; each remaining parameter is reported with the base parameters it
+   is confounded with, or as unobservable if its column vanishes. The solution is
+   the prior plus the minimum-norm correction in the identifiable subspace, so
+   unobservable compliances keep their prior values (they do not move the hooks
+   under these loads, by definition).
+3. **Compensation** (:func:`compensate`): at each path sample, Gauss-Newton on
+   the joints so that ``FK(q) + delta_model(q)`` hits the targets of both hooks
+   (6 equations, 7 joints, minimum-norm step); evaluated on the true robot.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import qr
+
+from bushing_pin.errors import ConvergenceError, DegenerateInput, InvalidParameter
+from bushing_pin.load.loadcase import HOOK_FRAMES, LoadCase
+from bushing_pin.load.path import ExtractionPath
+from bushing_pin.load.repeatability import Line3D
+from bushing_pin.load.stiffness import StiffnessModel, compliance_geometry
+from bushing_pin.model import Manipulator
+from bushing_pin.poe import ScrewModel
+
+
+@dataclass(frozen=True)
+class Campaign:
+    """Simulated measurements of the hook deflections.
+
+    Attributes:
+        Q: ``(M, 7)`` configurations (m, rad), one per experiment.
+        wrenches: ``(M, 2, 6)`` hook wrenches (N, N m).
+        measured: ``(M, 2, 3)`` measured deflection of ``hook_tcp`` and ``upper_hook`` (m).
+        noise: standard deviation of one position measurement per coordinate (m).
+    """
+
+    Q: np.ndarray
+    wrenches: np.ndarray
+    measured: np.ndarray
+    noise: float
+
+
+def perturbed(model: StiffnessModel, rng: np.random.Generator | int | None, spread: float = 0.3) -> StiffnessModel:
+    """A 'true' robot: every compliance multiplied by ``exp(N(0, spread^2))`` (seeded)."""
+    gen = np.random.default_rng(rng)
+    return model.with_theta(model.theta * np.exp(gen.normal(0.0, spread, model.theta.shape)))
+
+
+def campaign_configurations(arm: Manipulator, n: int, rng: np.random.Generator | int | None) -> np.ndarray:
+    """``(n, 7)`` random configurations within the limits, luffing in [0, 45] deg (a realistic load range)."""
+    if not isinstance(n, (int, np.integer)) or n < 1:
+        raise InvalidParameter(f"campaign configurations n = {n!r} must be an integer >= 1")
+    gen = np.random.default_rng(rng)
+    Q = arm.random_configuration(gen, n)
+    i5 = arm.joint_index("luffing")
+    Q[:, i5] = gen.uniform(max(arm.lower[i5], 0.0), min(arm.upper[i5], np.radians(45.0)), n)
+    return Q
+
+
+def simulate_campaign(arm: Manipulator, true_model: StiffnessModel, Q: np.ndarray, loads: list[LoadCase],
+                      noise: float = 5e-5, rng: np.random.Generator | int | None = None) -> Campaign:
+    """Measure every configuration of ``Q`` under every load of ``loads``.
+
+    Args:
+        arm: the manipulator.
+        true_model: stiffness of the simulated robot.
+        Q: ``(n, 7)`` configurations (m, rad).
+        loads: load cases applied at each configuration.
+        noise: position noise per coordinate (m), >= 0.
+        rng: generator or seed.
+    """
+    if not np.isfinite(noise) or noise < 0:
+        raise InvalidParameter(f"measurement noise = {noise!r} m must be >= 0")
+    if not loads:
+        raise InvalidParameter("a campaign needs at least one load case")
+    gen = np.random.default_rng(rng)
+    Qs, Ws, D = [], [], []
+    for q in np.atleast_2d(Q):
+        C = true_model.cartesian_compliance(compliance_geometry(arm, q))
+        for lc in loads:
+            W = lc.wrenches()
+            Qs.append(q)
+            Ws.append(W)
+            D.append((C @ W.reshape(12)).reshape(2, 6)[:, :3])
+    D = np.array(D)
+    measured = D + gen.normal(0.0, noise, D.shape) - gen.normal(0.0, noise, D.shape)  # loaded - unloaded
+    return Campaign(np.array(Qs), np.array(Ws), measured, float(noise))
+
+
+@dataclass(frozen=True)
+class Identification:
+    """Result of the elastic identification.
+
+    Attributes:
+        model: the identified stiffness model.
+        rank: numerical rank of the scaled regressor.
+        n_parameters: number of parameters.
+        singular_values: of the scaled regressor (descending).
+        condition_number: ratio of the largest to the smallest retained singular value.
+        base: names of the base (separable) parameters.
+        unobservable: parameters whose regressor column vanishes (they move no hook under these loads).
+        confounded: ``{parameter: [base parameters it combines with]}`` for the other non-base parameters.
+        std: ``{base parameter: standard deviation}`` in the parameter's unit (from the noise level).
+        residual_rms: RMS of the measurement residual after the fit (m).
+    """
+
+    model: StiffnessModel
+    rank: int
+    n_parameters: int
+    singular_values: np.ndarray
+    condition_number: float
+    base: tuple[str, ...]
+    unobservable: tuple[str, ...]
+    confounded: dict[str, list[str]]
+    std: dict[str, float]
+    residual_rms: float
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready summary (SI)."""
+        return {"rank": self.rank, "n_parameters": self.n_parameters, "condition_number": self.condition_number,
+                "singular_values": self.singular_values.tolist(), "base": list(self.base),
+                "unobservable": list(self.unobservable), "confounded": self.confounded, "std": self.std,
+                "residual_rms_m": self.residual_rms, "theta": self.model.to_dict()["theta"]}
+
+
+def identify(arm: Manipulator, prior: StiffnessModel, campaign: Campaign, *, rtol: float = 1e-6,
+             prior_spread: float | None = 0.5) -> Identification:
+    """Linear least-squares identification of the compliances (see the module docstring).
+
+    Args:
+        arm: the manipulator.
+        prior: the model before calibration (scales the columns; keeps unobservable values).
+        campaign: the measurements.
+        rtol: singular values below ``rtol * s_max`` count as zero.
+        prior_spread: relative standard deviation of the prior compliances; the estimate is then the
+            maximum a posteriori (ridge towards the prior, weighted by the noise). ``None``: plain
+            truncated-SVD least squares (unbiased, but it amplifies noise along weak directions).
+
+    Raises:
+        DegenerateInput: the campaign identifies nothing (rank 0).
+    """
+    if len(campaign.Q) == 0:
+        raise DegenerateInput("the campaign has no measurements")
+    if prior_spread is not None and not (np.isfinite(prior_spread) and prior_spread > 0):
+        raise InvalidParameter(f"prior_spread = {prior_spread!r} must be > 0 (or None for plain least squares)")
+    rows, ys = [], []
+    for q, W, d in zip(campaign.Q, campaign.wrenches, campaign.measured):
+        Phi = prior.regressor(compliance_geometry(arm, q), W)
+        rows.append(Phi[[0, 1, 2, 6, 7, 8]])
+        ys.append(d.reshape(6))
+    A = np.vstack(rows) * prior.theta  # scaled columns: unknown x with theta = prior * x
+    y = np.concatenate(ys)
+    U, sv, Vt = np.linalg.svd(A, full_matrices=False)
+    if sv[0] <= 0:
+        raise DegenerateInput("the campaign's regressor is zero: no load moves the hooks")
+    r = int(np.sum(sv > rtol * sv[0]))
+    x0 = np.ones(len(prior.theta))
+    resid0 = y - A @ x0
+    if prior_spread is None:  # plain truncated-SVD least squares
+        dx = Vt[:r].T @ ((U[:, :r].T @ resid0) / sv[:r])
+    else:  # MAP: Gaussian noise (loaded - unloaded: variance 2 sigma^2) and a prior of relative spread
+        var = 2.0 * max(campaign.noise, 1e-12) ** 2
+        H = A.T @ A / var + np.eye(A.shape[1]) / prior_spread**2
+        dx = np.linalg.solve(H, A.T @ resid0 / var)
+    x = x0 + dx
+    theta = prior.theta * x
+    if np.any(theta < 0):
+        theta = np.clip(theta, 0.0, None)  # a negative compliance is non-physical; rare with enough data
+    model = prior.with_theta(theta)
+    resid = y - A @ x
+    # separability: QR with pivoting on the column-normalised regressor
+    norms = np.linalg.norm(A, axis=0)
+    names = prior.names
+    dead = norms < rtol * norms.max()
+    An = A[:, ~dead] / norms[~dead]
+    live = [n for n, d in zip(names, dead) if not d]
+    _, Rq, piv = qr(An, mode="economic", pivoting=True)
+    diag = np.abs(np.diag(Rq))
+    rb = int(np.sum(diag > rtol * diag[0]))
+    base = [live[i] for i in piv[:rb]]
+    confounded: dict[str, list[str]] = {}
+    if rb < len(live):
+        beta = np.linalg.lstsq(Rq[:rb, :rb], Rq[:rb, rb:], rcond=None)[0]
+        for j, col in enumerate(piv[rb:]):
+            partners = [live[piv[i]] for i in np.flatnonzero(np.abs(beta[:, j]) > 1e-6)]
+            confounded[live[col]] = partners
+    dof = max(len(y) - r, 1)
+    sigma2 = float(resid @ resid) / dof
+    Ab = A[:, [names.index(n) for n in base]]
+    cov = sigma2 * np.linalg.pinv(Ab.T @ Ab)
+    std = {n: float(np.sqrt(max(cov[i, i], 0.0)) * prior.theta[names.index(n)]) for i, n in enumerate(base)}
+    return Identification(model, r, len(names), sv, float(sv[0] / sv[r - 1]), tuple(base),
+                          tuple(n for n, d in zip(names, dead) if d), confounded, std,
+                          float(np.sqrt(np.mean(resid**2))))
+
+
+@dataclass(frozen=True)
+class Compensation:
+    """A path shifted so that the loaded hooks follow the targets.
+
+    Attributes:
+        Q: ``(N, 7)`` compensated configurations (m, rad).
+        predicted_error: ``(N, 2)`` residual of the model-based solve per hook (m).
+        iterations: Gauss-Newton iterations used.
+    """
+
+    Q: np.ndarray
+    predicted_error: np.ndarray
+    iterations: int
+
+
+def compensate(arm: Manipulator, model: StiffnessModel, path: ExtractionPath, load: LoadCase, *,
+               max_iterations: int = 10, tol: float = 1e-7) -> Compensation:
+    """Shift the commanded joints so that ``FK(q) + delta_model(q, F)`` lies on both hook targets.
+
+    Gauss-Newton with the minimum-norm step over the free joints (6 equations, 7 joints). A joint that
+    would leave its limits is clamped there and the sample is solved again with the others (the
+    1-D self-motion, boom translation against the chassis slides, absorbs it).
+
+    Raises:
+        ConvergenceError: a sample does not converge to ``tol`` (m) within the limits.
+    """
+    screws = [ScrewModel.from_pinocchio(arm.model, f) for f in HOOK_FRAMES]
+    W = load.wrenches().reshape(12)
+    lo, hi = arm.lower, arm.upper
+    Q = path.Q.copy()
+    err = np.zeros((len(Q), 2))
+    used = 0
+    for i in range(len(Q)):
+        free = np.ones(arm.nq, dtype=bool)
+        q = Q[i].copy()
+        for _ in range(arm.nq):  # active-set passes
+            q = np.where(free, Q[i], np.clip(q, lo, hi))
+            it = 0
+            while it < max_iterations:
+                it += 1
+                geo = compliance_geometry(arm, q)
+                d = (model.cartesian_compliance(geo) @ W).reshape(2, 6)[:, :3]
+                p = np.array([sm.fk(q)[:3, 3] for sm in screws])
+                r = path.targets[i] - (p + d)
+                err[i] = np.linalg.norm(r, axis=1)
+                if err[i].max() < tol:
+                    break
+                J = np.vstack([geo.joint_jacobian[0:3], geo.joint_jacobian[6:9]])[:, free]
+                q[free] += np.linalg.lstsq(J, r.reshape(6), rcond=None)[0]
+            used = max(used, it)
+            out = (q < lo - 1e-12) | (q > hi + 1e-12)
+            if not out.any():
+                break
+            free &= ~out
+            q = np.clip(q, lo, hi)
+        if err[i].max() >= tol or ((q < lo - 1e-12) | (q > hi + 1e-12)).any():
+            clamped = [n for n, f in zip(arm.joint_names, free) if not f]
+            raise ConvergenceError(f"compensation failed at sample {i}: residual {err[i].max():.3g} m"
+                                   + (f" with {', '.join(clamped)} clamped at their limits" if clamped else ""))
+        Q[i] = q
+    return Compensation(Q, err, used)
+
+
+def loaded_positions(arm: Manipulator, model: StiffnessModel, Q: np.ndarray, load: LoadCase) -> np.ndarray:
+    """``(N, 2, 3)`` hook positions of a robot with stiffness ``model`` under ``load`` (m)."""
+    screws = [ScrewModel.from_pinocchio(arm.model, f) for f in HOOK_FRAMES]
+    P = np.stack([sm.fk_batch(np.atleast_2d(Q))[1] for sm in screws], axis=1)
+    return P + model.deflections(arm, Q, load.wrenches())[:, :, :3]
+
+
+def deviation_from_axis(path: ExtractionPath, positions: np.ndarray) -> np.ndarray:
+    """``(N, 2)`` distance of hook positions from their target lines (the axis lifted by the standoff) (m)."""
+    out = np.empty(positions.shape[:2])
+    for k in range(2):
+        out[:, k] = Line3D(path.targets[0, k], path.bushing.direction, 0.0).distance(positions[:, k])
+    return out
+
+
+#: Test loads of the default campaign: masses (kg) x splits, no safety factor (real weights).
+CAMPAIGN_MASSES: tuple[float, ...] = (800.0, 1700.0)
+CAMPAIGN_RATIOS: tuple[str, ...] = ("1:1", "2:1", "1:2")
+
+
+@dataclass(frozen=True)
+class ElasticResult:
+    """Identification plus compensation, evaluated on the simulated true robot.
+
+    Attributes:
+        identification: the identified model and its identifiability analysis.
+        true_model: the simulated robot's stiffness.
+        uncompensated: ``{ratio: (N, 2)}`` deviation from the axis line of both hooks without compensation (m).
+        compensated: ``{ratio: (N, 2)}`` the same after compensation with the identified model (m).
+        compensated_error_3d: ``{ratio: (N, 2)}`` full 3-D distance to the targets after compensation (m).
+        n_measurements: number of loaded measurements in the campaign.
+        noise: measurement noise per coordinate (m).
+    """
+
+    identification: Identification
+    true_model: StiffnessModel
+    uncompensated: dict[str, np.ndarray]
+    compensated: dict[str, np.ndarray]
+    compensated_error_3d: dict[str, np.ndarray]
+    n_measurements: int
+    noise: float
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready summary (SI)."""
+        return {
+            "identification": self.identification.to_dict(), "n_measurements": self.n_measurements,
+            "noise_m": self.noise,
+            "max_deviation_m": {r: {"uncompensated": self.uncompensated[r].max(axis=0).tolist(),
+                                    "compensated": self.compensated[r].max(axis=0).tolist(),
+                                    "compensated_3d": self.compensated_error_3d[r].max(axis=0).tolist()}
+                                for r in self.compensated},
+        }
+
+
+def elastic_calibration(arm: Manipulator, prior: StiffnessModel, path: ExtractionPath, loads: list[LoadCase], *,
+                        n_configurations: int = 30, noise: float = 5e-5, truth_spread: float = 0.3,
+                        prior_spread: float | None = 0.5, rng: np.random.Generator | int | None = 0) -> ElasticResult:
+    """Simulate a campaign, identify, compensate ``path`` for each of ``loads`` and evaluate on the truth.
+
+    Args:
+        arm: the manipulator.
+        prior: stiffness before calibration (the fitted default).
+        path: the commanded extraction.
+        loads: load cases to compensate (e.g. 1:1 and 2:1).
+        n_configurations: random campaign configurations; each is measured under every test load
+            (:data:`CAMPAIGN_MASSES` x :data:`CAMPAIGN_RATIOS`).
+        noise: measurement noise per coordinate (m).
+        truth_spread: log-normal spread of the true compliances around the prior (-).
+        prior_spread: see :func:`identify`.
+        rng: generator or seed.
+    """
+    gen = np.random.default_rng(rng)
+    true_model = perturbed(prior, gen, truth_spread)
+    Q = campaign_configurations(arm, n_configurations, gen)
+    test_loads = [LoadCase.from_ratio(r, m, safety_factor=1.0) for m in CAMPAIGN_MASSES for r in CAMPAIGN_RATIOS]
+    camp = simulate_campaign(arm, true_model, Q, test_loads, noise, gen)
+    ident = identify(arm, prior, camp, prior_spread=prior_spread)
+    unc, comp, comp3 = {}, {}, {}
+    for lc in loads:
+        key = lc.ratio_text
+        unc[key] = deviation_from_axis(path, loaded_positions(arm, true_model, path.Q, lc))
+        c = compensate(arm, ident.model, path, lc)
+        P = loaded_positions(arm, true_model, c.Q, lc)
+        comp[key] = deviation_from_axis(path, P)
+        comp3[key] = np.linalg.norm(P - path.targets, axis=2)
+    return ElasticResult(ident, true_model, unc, comp, comp3, len(camp.Q), float(noise))

@@ -1,0 +1,186 @@
+"""Default stiffnesses: fitted so that the lumped model reproduces the paper's FEA.
+
+The paper (Sec. 3.4) analyses the hook boom "extended to the maximum arm
+length" with 25500 N applied at both ends and reports, for the equal load,
+a maximum deformation of 1.3688 mm (0.059237 mm along x) and, for 2:1,
+1.5654 mm (0.053988 mm along x). How that maps onto the lumped model:
+
+* **configuration** (:func:`fea_configuration`): boom parallel to the bushing
+  axis (theta4, theta5 from ``Bushing().direction``), ``boom_translation`` at
+  its upper limit (maximum arm length), ``hook_telescope`` at the hoisting-hole
+  spacing (``spacing - d7``, 0.5 m by default; not at its limit, because the
+  loads sit in the holes). Joints 1-3 translate the whole arm and change no
+  deflection; they are left at 0.
+* **loads**: gravity along -z of ``base_link``; ratio LOWER:UPPER, i.e. the
+  2:1 case puts 17000 N on ``hook_tcp`` and 8500 N on ``upper_hook``; no self-weight.
+* **measured quantities**: the FEA's maximum deformation is taken at the free
+  end of the hook boom, ``hook_tcp`` (norm of its displacement), and the x
+  deformation is the |x| component of that displacement in ``base_link``.
+  The upper hook's deflection is reported, not fitted.
+* **fitted parameters** (4 unknowns for the 4 numbers): a stiffness multiplier
+  of the main boom sections (``luffing_boom`` + ``inner_cylinder``, all beam
+  terms), one of the hook-boom sections (``cross_arm`` + ``hook_boom``), and the
+  axial compliances of the two boom cylinders (``boom_translation``,
+  ``hook_telescope``). The other joints keep their nominal stiffness.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from bushing_pin.errors import ConvergenceError
+from bushing_pin.load.loadcase import LoadCase
+from bushing_pin.load.stiffness import StiffnessModel, compliance_geometry
+from bushing_pin.model import Manipulator
+from bushing_pin.scene import Bushing
+
+#: The paper's FEA (Sec. 3.4): ratio -> (max deformation, x deformation) in metres.
+PAPER_FEA: dict[str, tuple[float, float]] = {"1:1": (1.3688e-3, 0.059237e-3), "2:1": (1.5654e-3, 0.053988e-3)}
+#: Names of the fitted groups.
+FIT_GROUPS: tuple[str, ...] = ("main_boom_sections", "hook_boom_sections", "hook_telescope_cylinder",
+                               "boom_translation_cylinder")
+
+
+def _group_masks(names: tuple[str, ...]) -> np.ndarray:
+    seg = [n.split(":")[0] for n in names]
+    masks = np.zeros((4, len(names)), dtype=bool)
+    masks[0] = [s in ("luffing_boom", "inner_cylinder") for s in seg]
+    masks[1] = [s in ("cross_arm", "hook_boom") for s in seg]
+    masks[2] = [n == "joint:hook_telescope" for n in names]
+    masks[3] = [n == "joint:boom_translation" for n in names]
+    return masks
+
+
+def fea_configuration(arm: Manipulator, bushing: Bushing | None = None) -> np.ndarray:
+    """The configuration of the paper's FEA ``(7,)`` (m, rad); see the module docstring."""
+    b = bushing or Bushing()
+    d = b.direction
+    q = np.zeros(arm.nq)
+    q[arm.joint_index("turntable")] = np.arctan2(-d[0], d[1])
+    q[arm.joint_index("luffing")] = np.arcsin(np.clip(d[2], -1.0, 1.0))
+    q[arm.joint_index("boom_translation")] = arm.upper[arm.joint_index("boom_translation")]
+    q[arm.joint_index("hook_telescope")] = b.hook_spacing - arm.dimensions().d7
+    return arm.check_configuration(q, within_limits=True)
+
+
+@dataclass(frozen=True)
+class FeaFit:
+    """The fitted default stiffness and how well it reproduces the FEA.
+
+    Attributes:
+        model: the fitted :class:`StiffnessModel`.
+        nominal: the model before the fit.
+        q: ``(7,)`` FEA configuration (m, rad).
+        scales: multipliers of the nominal compliances per group (:data:`FIT_GROUPS`), (-).
+        targets: ``{ratio: (total, x)}`` from the paper (m).
+        achieved: ``{ratio: (total, x)}`` of the fitted model at ``hook_tcp`` (m).
+        upper_hook: ``{ratio: (total, x)}`` at ``upper_hook`` (m, not fitted).
+        max_relative_error: largest |achieved/target - 1| (-).
+    """
+
+    model: StiffnessModel
+    nominal: StiffnessModel
+    q: np.ndarray
+    scales: dict[str, float]
+    targets: dict[str, tuple[float, float]]
+    achieved: dict[str, tuple[float, float]]
+    upper_hook: dict[str, tuple[float, float]]
+    max_relative_error: float
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready report (SI units)."""
+        cyl = {name: 1.0 / float(self.model.theta[i]) for i, name in enumerate(self.model.names)
+               if name in ("joint:hook_telescope", "joint:boom_translation")}
+        return {
+            "configuration_q": self.q.tolist(),
+            "compliance_scales": self.scales,
+            "section_stiffness_multipliers": {"main_boom": 1.0 / self.scales["main_boom_sections"],
+                                              "hook_boom": 1.0 / self.scales["hook_boom_sections"]},
+            "cylinder_stiffness_N_per_m": cyl,
+            "targets_m": {k: list(v) for k, v in self.targets.items()},
+            "achieved_m": {k: list(v) for k, v in self.achieved.items()},
+            "upper_hook_m": {k: list(v) for k, v in self.upper_hook.items()},
+            "max_relative_error": self.max_relative_error,
+        }
+
+
+def hook_figures(model: StiffnessModel, arm: Manipulator, q: np.ndarray, load: LoadCase) -> np.ndarray:
+    """``(2, 2)``: rows ``hook_tcp``, ``upper_hook``; columns total deflection and |x| (m)."""
+    D = model.deflection(arm, q, load.wrenches())[:, :3]
+    return np.column_stack([np.linalg.norm(D, axis=1), np.abs(D[:, 0])])
+
+
+def fit_to_fea(arm: Manipulator, nominal: StiffnessModel | None = None, *, bushing: Bushing | None = None,
+               targets: dict[str, tuple[float, float]] | None = None) -> FeaFit:
+    """Fit the four group multipliers so that ``hook_tcp`` reproduces the FEA figures.
+
+    Solves 4 equations in 4 unknowns (log-multipliers) by least squares from a
+    deterministic grid of starts; the result is exact to rounding when the
+    targets are reachable.
+
+    Raises:
+        ConvergenceError: no start reaches 1e-6 relative error.
+    """
+    base = nominal or StiffnessModel.from_sections(arm)
+    tgt = dict(targets or PAPER_FEA)
+    q = fea_configuration(arm, bushing)
+    B = compliance_geometry(arm, q).basis()
+    masks = _group_masks(base.names)
+    free = masks.any(axis=0)
+    Ws = {r: LoadCase.from_ratio(r).wrenches().reshape(12) for r in tgt}
+    goal = np.array([v for r in tgt for v in tgt[r]])
+    # per-group deflections of hook_tcp at unit multiplier, and the fixed rest
+    parts = {r: np.array([(np.tensordot(base.theta * m, B, axes=1) @ W)[:3] for m in masks]) for r, W in Ws.items()}
+    rest = {r: (np.tensordot(base.theta * ~free, B, axes=1) @ W)[:3] for r, W in Ws.items()}
+
+    def figures(s: np.ndarray) -> np.ndarray:
+        out = []
+        for r in tgt:
+            d = rest[r] + np.exp(s) @ parts[r]
+            out += [np.linalg.norm(d), abs(d[0])]
+        return np.array(out)
+
+    best = None
+    grid = np.linspace(-5.0, 4.0, 4)
+    for start in np.array(np.meshgrid(grid, grid, grid, grid)).reshape(4, -1).T:
+        res = least_squares(lambda s: figures(s) / goal - 1.0, start, method="trf", xtol=1e-14, ftol=1e-14)
+        if best is None or res.cost < best.cost:
+            best = res
+        if best.cost < 1e-20:
+            break
+    assert best is not None
+    err = float(np.max(np.abs(best.fun)))
+    if err > 1e-6:
+        raise ConvergenceError(f"stiffness fit to the FEA did not converge: worst relative error {err:.3g}")
+    scales = np.exp(best.x)
+    theta = base.theta * ~free + (scales @ (masks * base.theta))
+    model = base.with_theta(theta)
+    loads = {r: LoadCase.from_ratio(r) for r in tgt}
+    figs = {r: hook_figures(model, arm, q, lc) for r, lc in loads.items()}
+    return FeaFit(model=model, nominal=base, q=q, scales=dict(zip(FIT_GROUPS, scales.tolist())), targets=tgt,
+                  achieved={r: (float(f[0, 0]), float(f[0, 1])) for r, f in figs.items()},
+                  upper_hook={r: (float(f[1, 0]), float(f[1, 1])) for r, f in figs.items()},
+                  max_relative_error=err)
+
+
+@lru_cache(maxsize=4)
+def _cached_fit(source: str) -> FeaFit:
+    return fit_to_fea(Manipulator.from_urdf(None if source == "<default>" else source))
+
+
+def default_fit(arm: Manipulator | None = None) -> FeaFit:
+    """The FEA fit for ``arm`` (cached for URDF files; recomputed for in-memory models)."""
+    if arm is None:
+        return _cached_fit("<default>")
+    if arm.source.endswith(".urdf"):
+        return _cached_fit(arm.source)
+    return fit_to_fea(arm)
+
+
+def default_stiffness(arm: Manipulator | None = None) -> StiffnessModel:
+    """The fitted default :class:`StiffnessModel` (see :func:`fit_to_fea`)."""
+    return default_fit(arm).model

@@ -1,0 +1,112 @@
+"""The straight extraction path along the bushing axis (the commanded track).
+
+The hooks hold the hoisting holes (:meth:`Bushing.hook_target`) with the boom
+parallel to the bushing axis; retracting ``boom_translation`` by ``s`` moves
+both hooks by ``s`` along ``-direction`` on straight lines parallel to the axis
+(ERRATA, "structure"). The start configuration comes from the analytic IK
+(``bushing_pin.ik.solve``) with ``hook_telescope`` fixed to the hole spacing;
+by default at the longest boom the IK allows (``arm_length="max"``), which is
+the stiffness-critical end of the feasible range and the closest the real task
+gets to the paper's "maximum arm length".
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from bushing_pin.errors import InvalidParameter, Unreachable
+from bushing_pin.ik import solve
+from bushing_pin.load.loadcase import HOOK_FRAMES
+from bushing_pin.model import Manipulator
+from bushing_pin.poe import ScrewModel
+from bushing_pin.scene import Bushing
+
+
+@dataclass(frozen=True)
+class ExtractionPath:
+    """Samples of the commanded (unloaded) extraction.
+
+    Attributes:
+        s: ``(N,)`` travel along ``-bushing.direction`` from the installed position (m), 0..insertion_depth.
+        Q: ``(N, 7)`` configurations (m, rad).
+        positions: ``(N, 2, 3)`` FK positions of ``hook_tcp`` and ``upper_hook`` (m, base frame).
+        targets: ``(N, 2, 3)`` where the hooks should be: ``bushing.hook_target(hook, -s)`` (m).
+        bushing: the bushing.
+    """
+
+    s: np.ndarray
+    Q: np.ndarray
+    positions: np.ndarray
+    targets: np.ndarray
+    bushing: Bushing
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready summary (SI units)."""
+        return {"n": len(self.s), "insertion_depth_m": float(self.s[-1]), "q_start": self.Q[0].tolist(),
+                "q_end": self.Q[-1].tolist(),
+                "max_fk_error_m": float(np.max(np.linalg.norm(self.positions - self.targets, axis=2)))}
+
+
+def start_configuration(arm: Manipulator, bushing: Bushing, arm_length: str | float = "max") -> np.ndarray:
+    """Configuration ``(7,)`` that holds both hoisting holes with the boom along the axis.
+
+    Args:
+        arm: the manipulator.
+        bushing: the bushing (its holes, spacing and axis).
+        arm_length: ``"max"`` (longest feasible boom that still allows the whole
+            extraction), ``"middle"`` (the IK's default) or a ``boom_translation`` value (m).
+
+    Raises:
+        Unreachable: the IK finds no solution, or the extraction would run ``boom_translation``
+            below its lower limit.
+    """
+    d7 = arm.dimensions().d7
+    i6 = arm.joint_index("boom_translation")
+    fix = {"hook_telescope": bushing.hook_spacing - d7}
+    target = bushing.hook_target("lower")
+    sol = solve(arm, target, bushing.direction, fix=fix)  # raises JointLimitError (an Unreachable) if out of reach
+    q = np.array(sol.q, dtype=float)
+    lo6 = arm.lower[i6] + bushing.insertion_depth
+    hi6 = min(q[i6] + (float(sol.boom_interval.upper) - float(sol.boom_length)), arm.upper[i6])
+    if arm_length == "max":
+        theta6 = hi6
+    elif arm_length == "middle":
+        theta6 = 0.5 * (lo6 + hi6)
+    elif isinstance(arm_length, (int, float)) and np.isfinite(arm_length):
+        theta6 = float(arm_length)
+    else:
+        raise InvalidParameter(f"arm_length must be 'max', 'middle' or a boom_translation value in m, got "
+                               f"{arm_length!r}")
+    if not lo6 - 1e-9 <= theta6 <= hi6 + 1e-9:
+        raise Unreachable(
+            f"boom_translation = {theta6:.4f} m at the start is outside [{lo6:.4f}, {hi6:.4f}] m, the range that "
+            f"holds the holes and leaves room for the {bushing.insertion_depth} m extraction")
+    q = np.array(solve(arm, target, bushing.direction, fix={**fix, "boom_translation": theta6}).q)
+    return q
+
+
+def extraction_path(arm: Manipulator, bushing: Bushing | None = None, n: int = 61, *,
+                    start: np.ndarray | None = None, arm_length: str | float = "max") -> ExtractionPath:
+    """Sample the commanded extraction: ``n`` configurations from installed to extracted.
+
+    Args:
+        arm: the manipulator.
+        bushing: default ``Bushing()``.
+        n: number of samples (>= 2).
+        start: ``(7,)`` start configuration; default :func:`start_configuration`.
+        arm_length: passed to :func:`start_configuration`.
+    """
+    b = bushing or Bushing()
+    if not isinstance(n, (int, np.integer)) or n < 2:
+        raise InvalidParameter(f"path samples n = {n!r} must be an integer >= 2")
+    q0 = start_configuration(arm, b, arm_length) if start is None else arm.check_configuration(start)
+    i6 = arm.joint_index("boom_translation")
+    s = np.linspace(0.0, b.insertion_depth, int(n))
+    Q = np.repeat(q0[None, :], len(s), axis=0)
+    Q[:, i6] -= s
+    arm.check_configuration(Q[-1], within_limits=True)
+    positions = np.stack([ScrewModel.from_pinocchio(arm.model, f).fk_batch(Q)[1] for f in HOOK_FRAMES], axis=1)
+    targets = np.stack([b.hook_target(h, -s) for h in ("lower", "upper")], axis=1)
+    return ExtractionPath(s=s, Q=Q, positions=positions, targets=targets, bushing=b)

@@ -1,0 +1,45 @@
+"""The ``load`` and ``repeatability`` subcommands."""
+
+from __future__ import annotations
+
+import json
+
+from bushing_pin.cli import main
+
+
+def test_load_table_and_json(capsys):
+    assert main(["load", "--ratio", "2:1"]) == 0
+    out = capsys.readouterr().out
+    assert "17000.0 N" in out and "8500.0 N" in out and "paper FEA" in out
+    assert main(["load", "--ratio", "1:1", "--mass", "1200", "--json", "--breakdown"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["load"]["total_force_N"] == 1200 * 10 * 1.5
+    assert "paper_fea_m" not in data
+    assert set(data["deflection"]) == {"hook_tcp", "upper_hook"}
+
+
+def test_load_errors_are_one_line(capsys):
+    assert main(["load", "--ratio", "2-1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "'2-1'" in err
+    assert main(["load", "--mass", "-5"]) == 2
+    assert "mass" in capsys.readouterr().err
+
+
+def test_repeatability_png_and_json(tmp_path, capsys):
+    png = tmp_path / "tracks.png"
+    assert main(["repeatability", "--samples", "11", "--png", str(png), "--iso-samples", "2000",
+                 "--iso-cycles", "20", "--no-progress", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert [r["load"]["ratio_lower_upper"] for r in data["reports"]] == ["1:1", "2:1"]
+    assert data["reports"][0]["paper_eq45_m"]["delta_l_printed"] == 1.3701e-3
+    assert set(data["iso9283"]) == {"1:1", "2:1"}
+    assert main(["repeatability", "--samples", "11", "--ratio", "2:1"]) == 0
+    out = capsys.readouterr().out
+    assert "Eq.45" in out and "counted twice" in out
+
+
+def test_repeatability_errors(capsys):
+    assert main(["repeatability", "--arm-length", "0.2"]) == 2
+    assert "boom_translation" in capsys.readouterr().err
