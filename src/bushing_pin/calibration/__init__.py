@@ -1,0 +1,42 @@
+"""Geometric calibration of the manipulator (the paper's Sections 5 and 5.1, Eq. 34-41).
+
+Error model (:mod:`.params`), the perturbed chain with its analytic
+identification Jacobian (:mod:`.chain`, :mod:`.residuals`), identifiability
+(:mod:`.regressor`), the true-robot simulator (:mod:`.simulate`), campaign CSV
+files (:mod:`.csvio`), identification (:mod:`.identify`), validation against
+the Cramer-Rao floor (:mod:`.validate`), pose selection (:mod:`.poses`),
+calibrated URDF export (:mod:`.export`) and plots (:mod:`.plots`).
+"""
+
+from bushing_pin.calibration.campaign import Campaign
+from bushing_pin.calibration.chain import Chain
+from bushing_pin.calibration.export import calibrated_urdf, write_calibrated_urdf
+from bushing_pin.calibration.identify import CalibrationResult, FitOptions, identify
+from bushing_pin.calibration.params import ParameterLayout
+from bushing_pin.calibration.regressor import Identifiability, identifiability, theoretical_base_count
+from bushing_pin.calibration.residuals import Noise, residuals
+from bushing_pin.calibration.simulate import Spreads, TrueRobot, measure, true_robot
+from bushing_pin.calibration.validate import ValidationReport, cramer_rao_rms, validate
+
+__all__ = [
+    "CalibrationResult",
+    "Campaign",
+    "Chain",
+    "FitOptions",
+    "Identifiability",
+    "Noise",
+    "ParameterLayout",
+    "Spreads",
+    "TrueRobot",
+    "ValidationReport",
+    "calibrated_urdf",
+    "cramer_rao_rms",
+    "identifiability",
+    "identify",
+    "measure",
+    "residuals",
+    "theoretical_base_count",
+    "true_robot",
+    "validate",
+    "write_calibrated_urdf",
+]

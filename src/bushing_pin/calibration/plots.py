@@ -1,0 +1,53 @@
+"""PNG of per-measurement errors before and after calibration (matplotlib, Agg, atomic write)."""
+
+from __future__ import annotations
+
+import io
+import os
+from pathlib import Path
+
+import numpy as np
+
+from bushing_pin.io import atomic_write_bytes
+
+
+def error_plot_png(before: np.ndarray, after: np.ndarray, floor: float | None = None,
+                   title: str = "held-out errors", quantity: str = "position error") -> bytes:
+    """PNG bytes: per-measurement errors (mm) of the nominal and the calibrated model.
+
+    Args:
+        before: ``(n,)`` errors of the nominal model (m).
+        after: ``(n,)`` errors of the calibrated model (m).
+        floor: the Cramer-Rao RMS (m) to draw as a line, if given.
+        title: figure title.
+        quantity: y-axis label stem.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(9, 6), dpi=100)
+    ax1, ax2 = fig.subplots(2, 1, sharex=True)
+    k = np.arange(len(before))
+    ax1.bar(k, np.asarray(before) * 1e3, color="tab:red", width=0.9)
+    ax1.set_ylabel(f"nominal {quantity} (mm)")
+    ax1.set_title(f"{title}: RMS {np.sqrt(np.mean(np.square(before))) * 1e3:.3f} mm -> "
+                  f"{np.sqrt(np.mean(np.square(after))) * 1e3:.4f} mm")
+    ax2.bar(k, np.asarray(after) * 1e3, color="tab:green", width=0.9)
+    if floor is not None:
+        ax2.axhline(floor * 1e3, color="k", linestyle="--", label=f"Cramer-Rao RMS {floor * 1e3:.4f} mm")
+        ax2.legend(loc="upper right")
+    ax2.set_ylabel(f"calibrated {quantity} (mm)")
+    ax2.set_xlabel("held-out measurement")
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    return buf.getvalue()
+
+
+def write_error_plot(path: str | os.PathLike[str], before: np.ndarray, after: np.ndarray,
+                     floor: float | None = None, title: str = "held-out errors",
+                     quantity: str = "position error") -> Path:
+    """Write :func:`error_plot_png` atomically."""
+    return atomic_write_bytes(path, error_plot_png(before, after, floor, title, quantity))

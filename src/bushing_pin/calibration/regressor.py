@@ -1,0 +1,229 @@
+"""Identifiability: base (identifiable) parameters of a stacked regressor (issue 4, item 5).
+
+The regressor is the weighted residual Jacobian (:mod:`~bushing_pin.calibration.residuals`)
+at the campaign's configurations. Its columns are scaled to unit norm, then
+
+* columns whose norm is below ``ZERO_TOL`` times the largest are *no-effect*
+  parameters (they do not change these measurements at all);
+* the rank is the number of singular values above ``RANK_TOL`` times the largest
+  (``RANK_TOL = 1e-10``; for this robot the gap is about 1e-3 -> 1e-15, so any
+  tolerance between 1e-12 and 1e-4 gives the same count);
+* the base set comes from column-pivoted QR (:func:`scipy.linalg.qr`) run group
+  by group in the order ``PRIORITY`` (joint offsets, base frame, tool, then joint
+  placements): each group's columns, with the span of the columns already kept
+  projected out, are pivoted and kept while their pivot is above the tolerance.
+  So the physically named quantities (an offset, the base frame) are kept and a
+  placement increment that duplicates them is reported as absorbed by them. The
+  other parameters are expressed as combinations of the base set (least squares
+  on the unit-scaled columns), which says what absorbs them.
+
+Theory (complete, minimal product-of-exponentials models; Okamura & Park 1996,
+Zhuang-Roth-Hamano 1992) with unknown base and tool frames: a revolute axis
+line has 4 identifiable parameters, a prismatic direction 2, and the
+world-to-tool placement 6 (pose) or the tool point 3 (position). Distances are
+invariant to a rigid motion of the measurement frame, which removes 6 more:
+
+    pose 4R + 2P + 6,   position 4R + 2P + 3,   distance 4R + 2P - 3.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from bushing_pin.calibration._blas import single_threaded
+from bushing_pin.calibration.params import ParameterLayout
+
+PRIORITY = ("offset", "base", "tool", "placement")  #: order in which groups enter the base set
+RANK_TOL = 1e-10   #: singular values below RANK_TOL * s_max of the unit-column regressor are zero
+ZERO_TOL = 1e-10   #: columns with norm below ZERO_TOL * max norm have no effect
+
+
+def theoretical_base_count(layout: ParameterLayout) -> int:
+    """Number of identifiable parameters of a complete minimal POE model (formula above)."""
+    R = sum(layout.revolute)
+    P = layout.n_joints - R
+    return 4 * R + 2 * P + {"pose": 6, "position": 3, "distance": -3}[layout.measurement]
+
+
+@dataclass(frozen=True)
+class Dependency:
+    """Why one parameter is not identifiable.
+
+    Attributes:
+        name: parameter name.
+        reason: ``"no effect"``, ``"absorbed by ..."`` or ``"not excited by these poses"``.
+        combination: ``{base parameter: coefficient}`` (unit-scaled columns, |coef| > 1e-6, largest first).
+    """
+
+    name: str
+    reason: str
+    combination: dict[str, float]
+
+    def to_dict(self) -> dict:
+        """JSON-ready."""
+        return {"name": self.name, "reason": self.reason, "combination": self.combination}
+
+
+@dataclass(frozen=True)
+class Identifiability:
+    """Base parameters of a regressor.
+
+    Attributes:
+        measurement: measurement type.
+        n_rows: regressor rows.
+        rank: number of identifiable parameter combinations (computed).
+        base_indices: ``(rank,)`` indices of the base parameters in the full vector.
+        base_names: their names.
+        dependencies: one :class:`Dependency` per non-base parameter.
+        singular_values: of the unit-column regressor (largest first).
+        rank_tol: relative tolerance used.
+        theoretical: the POE formula's count (:func:`theoretical_base_count`).
+    """
+
+    measurement: str
+    n_rows: int
+    rank: int
+    base_indices: tuple[int, ...]
+    base_names: tuple[str, ...]
+    dependencies: tuple[Dependency, ...]
+    singular_values: tuple[float, ...]
+    rank_tol: float
+    theoretical: int
+
+    @property
+    def condition_number(self) -> float:
+        """Condition number of the unit-column base regressor."""
+        s = self.singular_values[: self.rank]
+        return float(s[0] / s[-1]) if s else float("inf")
+
+    def to_dict(self) -> dict:
+        """JSON-ready."""
+        return {"measurement": self.measurement, "n_rows": self.n_rows, "rank": self.rank,
+                "theoretical_count": self.theoretical, "rank_tol": self.rank_tol,
+                "condition_number": self.condition_number, "base_parameters": list(self.base_names),
+                "unidentifiable": [d.to_dict() for d in self.dependencies],
+                "singular_values": list(self.singular_values)}
+
+    def summary(self) -> str:
+        """Human-readable summary: counts and reasons grouped."""
+        counts: dict[str, int] = {}
+        for d in self.dependencies:
+            counts[d.reason] = counts.get(d.reason, 0) + 1
+        lines = [f"{self.rank} identifiable parameters from {self.n_rows} rows "
+                 f"(theory for complete minimal POE models: {self.theoretical}); condition number "
+                 f"{self.condition_number:.3g}"]
+        lines += [f"  {n:3d} unidentifiable: {reason}" for reason, n in sorted(counts.items(), key=lambda t: -t[1])]
+        return "\n".join(lines)
+
+
+def _reason(layout: ParameterLayout, combo: dict[str, float]) -> str:
+    """Name what absorbs a dependent parameter: the group of its largest coefficient(s)."""
+    if not combo:
+        return "no effect"
+    top = max(abs(v) for v in combo.values())
+    major = [n for n, v in combo.items() if abs(v) >= 0.5 * top]
+
+    def group(n: str) -> str:
+        head = n.split(".")[0]
+        return head if head in ("base", "tool") else ("offset" if ".offset_" in n else "placement")
+
+    g = group(major[0])
+    same = sorted({n.split(".")[0] for n in major if group(n) == g})
+    if g == "offset":
+        return "absorbed by the offset of " + ", ".join(same)
+    if g == "base":
+        return "absorbed by the base frame"
+    if g == "tool":
+        return "absorbed by the tool " + ("frame" if layout.tool_size == 6 else "point")
+    return "absorbed by the placement of " + ", ".join(same)
+
+
+def regressor_rank(J: np.ndarray) -> int:
+    """Rank of ``J`` with the module's tolerances (unit-scaled columns, ``RANK_TOL``)."""
+    norms = np.linalg.norm(J, axis=0)
+    live = norms > ZERO_TOL * (norms.max() if norms.size and norms.max() > 0 else 1.0)
+    Jn = J[:, live] / norms[live]
+    R = np.linalg.qr(Jn, mode="r") if Jn.shape[0] > Jn.shape[1] else Jn
+    s = np.linalg.svd(R, compute_uv=False)
+    return int(np.sum(s > RANK_TOL * s[0])) if s.size else 0
+
+
+def _priority_pivots(Jn: np.ndarray, live: np.ndarray, layout: ParameterLayout, rank: int) -> np.ndarray:
+    """Indices (into the full vector) of ``rank`` independent columns, chosen group by group (``PRIORITY``)."""
+    groups = np.array(layout.groups)[live]
+    kept: list[int] = []
+    Qk = np.zeros((Jn.shape[0], 0))
+    for group in PRIORITY:
+        cols = np.flatnonzero(groups == group)
+        if cols.size == 0 or len(kept) >= rank:
+            continue
+        resid = Jn[:, cols] - Qk @ (Qk.T @ Jn[:, cols])
+        _, Rg, piv = scipy.linalg.qr(resid, pivoting=True, mode="economic")
+        diag = np.abs(np.diag(Rg))
+        n_new = min(int(np.sum(diag > 1e-7)), rank - len(kept))
+        kept += [int(c) for c in cols[piv[:n_new]]]
+        Qk, _ = np.linalg.qr(Jn[:, kept])
+    if len(kept) != rank:  # numerical corner case: fall back to one pivoted QR over all columns
+        _, _, piv = scipy.linalg.qr(Jn, pivoting=True, mode="economic")
+        kept = [int(c) for c in piv[:rank]]
+    return live[np.array(kept, dtype=int)]
+
+
+@single_threaded
+def identifiability(J: np.ndarray, layout: ParameterLayout, candidates: np.ndarray | None = None,
+                    J_structural: np.ndarray | None = None) -> Identifiability:
+    """Base parameters of the regressor ``J`` (M, size).
+
+    Args:
+        J: weighted residual Jacobian w.r.t. the full parameter vector.
+        layout: its parameter layout.
+        candidates: indices of the parameters allowed into the base set (default all); the others are
+            held fixed and reported as ``"held fixed"``.
+        J_structural: the regressor at a rich set of poses (same layout); a parameter that depends on
+            the base set here but not there is reported as ``"not excited by these poses"``.
+    """
+    names = layout.names
+    cand = np.arange(layout.size) if candidates is None else np.asarray(candidates, dtype=int)
+    norms = np.linalg.norm(J, axis=0)
+    scale = norms.max() if norms.size and norms.max() > 0 else 1.0
+    live = np.array([i for i in cand if norms[i] > ZERO_TOL * scale], dtype=int)
+    dead_scale = np.where(norms > 0, norms, 1.0)
+    # one thin QR of the tall regressor; everything else works on the small triangular factor
+    # (J = Q R with orthonormal Q: same singular values, same dependencies, no large BLAS calls)
+    Rfull = np.linalg.qr(J / dead_scale, mode="r") if J.shape[0] > J.shape[1] else J / dead_scale
+    Rn = Rfull[:, live]
+    s = np.linalg.svd(Rn, compute_uv=False) if live.size else np.zeros(0)
+    rank = int(np.sum(s > RANK_TOL * s[0])) if s.size else 0
+    base = np.sort(_priority_pivots(Rn, live, layout, rank))
+    Rb = Rfull[:, base]
+    dep_idx = [i for i in range(layout.size) if i not in set(base.tolist())]
+    betas = np.linalg.lstsq(Rb, Rfull[:, dep_idx], rcond=None)[0] if dep_idx else np.zeros((base.size, 0))
+    Ps = None
+    if J_structural is not None:
+        ns = np.linalg.norm(J_structural, axis=0)
+        Rs = np.linalg.qr(J_structural / np.where(ns > 0, ns, 1.0), mode="r")
+        Ps, _ = np.linalg.qr(Rs[:, base])
+    deps = []
+    for col, i in enumerate(dep_idx):
+        if i not in cand:
+            deps.append(Dependency(names[i], "held fixed", {}))
+            continue
+        if norms[i] <= ZERO_TOL * scale:
+            deps.append(Dependency(names[i], f"no effect on {layout.measurement} measurements", {}))
+            continue
+        beta = betas[:, col]
+        order = np.argsort(-np.abs(beta))
+        combo = {names[base[k]]: float(beta[k]) for k in order if abs(beta[k]) > 1e-6}
+        reason = _reason(layout, combo)
+        if Ps is not None:
+            v = Rs[:, i]
+            if np.linalg.norm(v - Ps @ (Ps.T @ v)) > 1e-6 * max(np.linalg.norm(v), 1e-300):
+                reason = "not excited by these poses"
+        deps.append(Dependency(names[i], reason, combo))
+    return Identifiability(measurement=layout.measurement, n_rows=int(J.shape[0]), rank=rank,
+                           base_indices=tuple(int(b) for b in base), base_names=tuple(names[b] for b in base),
+                           dependencies=tuple(deps), singular_values=tuple(float(v) for v in s),
+                           rank_tol=RANK_TOL, theoretical=theoretical_base_count(layout))

@@ -1,0 +1,186 @@
+"""The "true robot" and simulated measurement campaigns (issue 4, items 2-3).
+
+A true robot is the nominal chain with every error parameter drawn from a
+zero-mean Gaussian with the given spreads (reproducible from a seed). It is
+stored in the *pose* layout (tool frame, 6 parameters); the position and
+distance layouts read the tool point off that frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from bushing_pin.calibration.campaign import Campaign
+from bushing_pin.calibration.chain import Chain
+from bushing_pin.calibration.params import ParameterLayout, check_measurement
+from bushing_pin.calibration.residuals import Noise, matrix_to_quat
+from bushing_pin.errors import InvalidParameter
+
+
+@dataclass(frozen=True)
+class Spreads:
+    """Standard deviations of the true robot's errors (m, rad).
+
+    Attributes:
+        placement_m, placement_rad: joint placement translation / rotation.
+        offset_m, offset_rad: prismatic / revolute zero offsets.
+        base_m, base_rad: measurement-system (base) frame.
+        tool_m, tool_rad: measured frame on the tool.
+    """
+
+    placement_m: float = 1e-3
+    placement_rad: float = 2e-3
+    offset_m: float = 1e-3
+    offset_rad: float = 2e-3
+    base_m: float = 5e-3
+    base_rad: float = 5e-3
+    tool_m: float = 5e-3
+    tool_rad: float = 5e-3
+
+    def __post_init__(self) -> None:
+        for name, value in asdict(self).items():
+            if not (np.isfinite(value) and value >= 0):
+                raise InvalidParameter(f"spread {name} must be >= 0, got {value!r}")
+
+    def vector(self, layout: ParameterLayout) -> np.ndarray:
+        """Spread of every parameter of ``layout``, shape ``(size,)``."""
+        out = np.empty(layout.size)
+        for i, (name, unit) in enumerate(zip(layout.names, layout.units)):
+            group = name.split(".")[0] if name.split(".")[0] in ("base", "tool") else (
+                "offset" if ".offset_" in name else "placement")
+            out[i] = getattr(self, f"{group}_{unit}")
+        return out
+
+    def to_dict(self) -> dict[str, float]:
+        """JSON-ready (SI)."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class TrueRobot:
+    """A perturbed copy of the nominal chain.
+
+    Attributes:
+        layout: the pose layout of the chain.
+        x: ``(layout.size,)`` true error parameters (SI).
+        seed: the seed it was drawn from.
+        spreads: the spreads it was drawn with.
+    """
+
+    layout: ParameterLayout
+    x: np.ndarray
+    seed: int
+    spreads: Spreads
+
+    def parameters(self, measurement: str) -> np.ndarray:
+        """The true parameter vector in the layout of ``measurement`` (the tool point for position/distance)."""
+        check_measurement(measurement)
+        if measurement == "pose":
+            return self.x.copy()
+        lay = self.layout.with_measurement(measurement)
+        out = np.zeros(lay.size)
+        out[: lay.tool_slice.start] = self.x[: self.layout.tool_slice.start]
+        out[lay.tool_slice] = np.array(pin.exp6(pin.Motion(self.x[self.layout.tool_slice])).translation)
+        return out
+
+    def to_dict(self) -> dict:
+        """JSON-ready: seed, spreads and the named parameters."""
+        return {"seed": self.seed, "spreads": self.spreads.to_dict(), "parameters": self.layout.to_dict(self.x)}
+
+
+def perturbed_model(chain: Chain, layout: ParameterLayout, x: np.ndarray) -> tuple[pin.Model, pin.SE3]:
+    """A perturbed copy of the chain's Pinocchio model and the base placement (root in W).
+
+    ``model.jointPlacements[j] = jointPlacements[j] * exp6(d_j) * exp(S_j o_j)`` (the offset folded
+    into the placement, so the model takes the encoder readings), and the measured frame's placement
+    corrected by the tool parameters. FK of the frame, premultiplied by the returned base, is the
+    measurement of :meth:`Chain.predict`.
+    """
+    from bushing_pin.calibration.chain import se3_exp
+
+    x = layout.check(x)
+    model = chain.model.copy()
+    for k, j in enumerate(chain.joint_ids):
+        offset = se3_exp(chain.axes[k] * x[layout.offset_slice][k])
+        model.jointPlacements[j] = model.jointPlacements[j] * pin.SE3(se3_exp(x[layout.placement_slice(k)]) @ offset)
+    fid = model.getFrameId(chain.frame)
+    frame = model.frames[fid]
+    dt = x[layout.tool_slice]
+    if layout.tool_size == 3:
+        frame.placement = pin.SE3(frame.placement.rotation, frame.placement.translation + dt)
+    else:
+        frame.placement = frame.placement * pin.exp6(pin.Motion(dt))
+    model.frames[fid] = frame
+    return model, pin.SE3(chain.base_nominal @ se3_exp(x[layout.base_slice]))
+
+
+def true_robot(chain: Chain, spreads: Spreads | None = None, seed: int = 0) -> TrueRobot:
+    """Draw a true robot: every error parameter ~ N(0, spread^2), from ``seed``."""
+    spreads = spreads or Spreads()
+    layout = chain.layout("pose")
+    rng = np.random.default_rng(seed)
+    x = rng.normal(size=layout.size) * spreads.vector(layout)
+    return TrueRobot(layout=layout, x=x, seed=int(seed), spreads=spreads)
+
+
+def cycle_pairs(n: int, rng: np.random.Generator) -> np.ndarray:
+    """``n`` distance pairs ``(perm[k], perm[k + 1 mod n])``: every configuration is used twice, shape ``(n, 2)``."""
+    if n < 3:
+        raise InvalidParameter(f"distance campaigns need at least 3 configurations, got {n}")
+    perm = rng.permutation(n)
+    return np.stack([perm, np.roll(perm, -1)], axis=1)
+
+
+def measure(chain: Chain, robot: TrueRobot, Q: np.ndarray, measurement: str, noise: Noise,
+            rng: np.random.Generator | int | None = None, outlier_fraction: float = 0.0,
+            outlier_size: float = 2e-3, pairs: np.ndarray | None = None) -> Campaign:
+    """Simulate a campaign on the true robot.
+
+    Args:
+        chain: the nominal chain.
+        robot: the true robot.
+        Q: ``(N, nq)`` configurations (m, rad).
+        measurement: ``"position"``, ``"pose"`` or ``"distance"``.
+        noise: Gaussian noise: ``sigma`` per axis (m) / per distance (m), ``sigma_rot`` per axis (rad).
+        rng: generator or seed for noise, outliers and pairs.
+        outlier_fraction: fraction in [0, 0.5) of measurements replaced by gross errors.
+        outlier_size: size of a gross error (m; for rotations ``outlier_size * sigma_rot / sigma`` rad),
+            in a random direction.
+        pairs: ``(K, 2)`` distance pairs (default :func:`cycle_pairs`).
+
+    Returns:
+        The :class:`Campaign` (measurement frame W).
+    """
+    check_measurement(measurement)
+    if not 0.0 <= outlier_fraction < 0.5:
+        raise InvalidParameter(f"outlier_fraction must be in [0, 0.5), got {outlier_fraction}")
+    gen = np.random.default_rng(rng)
+    Q = chain.check_q(Q)
+    layout = robot.layout
+    pred = chain.predict(robot.x, Q, layout, jacobian=False)
+    names = tuple(chain.model.names[1:])
+    N = Q.shape[0]
+    if measurement == "distance":
+        pairs = cycle_pairs(N, gen) if pairs is None else np.asarray(pairs, dtype=int)
+        d = np.linalg.norm(pred.p[pairs[:, 1]] - pred.p[pairs[:, 0]], axis=1)
+        d = d + gen.normal(0.0, noise.sigma, d.shape)
+        bad = gen.random(d.shape[0]) < outlier_fraction
+        d[bad] += outlier_size * gen.choice([-1.0, 1.0], bad.sum())
+        return Campaign("distance", names, Q, pairs=pairs, distances=d, frame=chain.frame)
+    points = pred.p + gen.normal(0.0, noise.sigma, (N, 3))
+    bad = gen.random(N) < outlier_fraction
+    points[bad] += outlier_size * _unit(gen, bad.sum())
+    if measurement == "position":
+        return Campaign("position", names, Q, points=points, frame=chain.frame)
+    w = gen.normal(0.0, noise.sigma_rot, (N, 3))
+    w[bad] += outlier_size * noise.sigma_rot / noise.sigma * _unit(gen, bad.sum())
+    R = np.array([pin.exp3(wk) @ Rk for wk, Rk in zip(w, pred.R)])
+    return Campaign("pose", names, Q, points=points, quats=matrix_to_quat(R), frame=chain.frame)
+
+
+def _unit(gen: np.random.Generator, n: int) -> np.ndarray:
+    v = gen.normal(size=(n, 3))
+    return v / np.linalg.norm(v, axis=1, keepdims=True)

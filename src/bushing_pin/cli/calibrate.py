@@ -1,0 +1,361 @@
+"""``bushing-pin calibrate``: geometric calibration (simulate a campaign, fit, choose poses).
+
+Measurement CSV: one column per URDF joint (m, rad), then x,y,z (m) for
+position, x,y,z,qx,qy,qz,qw for pose, or i,j,distance (row indices, m) for
+distance campaigns; '#' lines are comments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from bushing_pin.calibration.campaign import Campaign
+from bushing_pin.calibration.chain import Chain
+from bushing_pin.calibration.csvio import read_campaign, write_campaign, write_configurations
+from bushing_pin.calibration.export import ROOT_LINK, write_calibrated_urdf
+from bushing_pin.calibration.identify import LOSSES, FitOptions, identify
+from bushing_pin.calibration.params import MEASUREMENTS
+from bushing_pin.calibration.poses import (
+    INDICES,
+    Observability,
+    candidate_set,
+    expected_rms,
+    observability,
+    poses_needed,
+    select_poses,
+)
+from bushing_pin.calibration.residuals import Noise
+from bushing_pin.calibration.simulate import Spreads, cycle_pairs, measure, true_robot
+from bushing_pin.calibration.validate import validate
+from bushing_pin.cli._common import add_urdf_option, load_manipulator
+from bushing_pin.errors import InvalidParameter, MalformedFile
+from bushing_pin.io import atomic_write_json
+from bushing_pin.model import TOOL_FRAME
+
+EXAMPLES = """examples:
+  bushing-pin calibrate simulate --measurement position --poses 50 --seed 1 -o campaign.csv \\
+      --held-out held_out.csv --true-urdf true.urdf --truth truth.json
+  bushing-pin calibrate fit campaign.csv -o calibrated.urdf --report report.json \\
+      --held-out held_out.csv --plot errors.png
+  bushing-pin calibrate poses --measurement position --candidates 2000 --n 30 -o poses.csv
+  bushing-pin calibrate simulate --configurations poses.csv -o selected_campaign.csv
+"""
+
+
+def _nonneg_float(text: str) -> float:
+    value = float(text)
+    if not np.isfinite(value) or value < 0:
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text}")
+    return value
+
+
+def _pos_float(text: str) -> float:
+    value = _nonneg_float(text)
+    if value == 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return value
+
+
+def _pos_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {text}")
+    return value
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    add_urdf_option(p)
+    p.add_argument("--frame", default=TOOL_FRAME, help=f"measured frame on the tool (default {TOOL_FRAME})")
+    p.add_argument("--sigma", type=_pos_float, default=5e-5,
+                   help="position noise per axis and distance noise, m (default 5e-5 = 0.05 mm)")
+    p.add_argument("--sigma-rot", type=_pos_float, default=1e-4,
+                   help="orientation noise per axis for pose data, rad (default 1e-4)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``calibrate`` and its subcommands."""
+    p = sub.add_parser("calibrate", help="geometric calibration: simulate, fit, choose poses",
+                       description=__doc__, epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    csub = p.add_subparsers(dest="calibrate_command", metavar="ACTION", parser_class=type(p))
+    csub.required = True
+    fmt = argparse.RawDescriptionHelpFormatter
+
+    s = csub.add_parser("simulate", help="draw a true robot and simulate a measurement campaign (CSV)",
+                        description="Draw a true robot from seeded spreads and measure it.",
+                        epilog=EXAMPLES, formatter_class=fmt)
+    s.add_argument("--measurement", choices=MEASUREMENTS, default="position", help="what is measured")
+    s.add_argument("--poses", type=_pos_int, default=50, help="random configurations within limits (default 50)")
+    s.add_argument("--configurations", type=Path, default=None,
+                   help="CSV of configurations (joint columns, m/rad) instead of random ones")
+    s.add_argument("--seed", type=int, default=0, help="seed of the true robot, poses and noise")
+    s.add_argument("--outliers", type=_nonneg_float, default=0.0, help="fraction of gross outliers, 0..0.5")
+    s.add_argument("--outlier-size", type=_pos_float, default=2e-3, help="gross error size, m (default 2e-3)")
+    s.add_argument("--spread-m", type=_nonneg_float, default=1e-3,
+                   help="joint placement and prismatic offset error spread, m (default 1e-3)")
+    s.add_argument("--spread-rad", type=_nonneg_float, default=2e-3,
+                   help="joint placement and revolute offset error spread, rad (default 2e-3)")
+    s.add_argument("--frame-spread-m", type=_nonneg_float, default=5e-3,
+                   help="base and tool frame spread, m (default 5e-3)")
+    s.add_argument("--frame-spread-rad", type=_nonneg_float, default=5e-3,
+                   help="base and tool frame spread, rad (default 5e-3)")
+    s.add_argument("-o", "--output", type=Path, required=True, help="campaign CSV to write")
+    s.add_argument("--held-out", type=Path, default=None,
+                   help="also write noise-free true measurements at held-out configurations (CSV)")
+    s.add_argument("--held-out-poses", type=_pos_int, default=200, help="held-out configurations (default 200)")
+    s.add_argument("--true-urdf", type=Path, default=None, help="write the true robot as a URDF")
+    s.add_argument("--truth", type=Path, default=None, help="write the true parameters as JSON (SI)")
+    _common(s)
+    s.set_defaults(func=run_simulate)
+
+    f = csub.add_parser("fit", help="identify the base parameters and write the calibrated URDF",
+                        description="Identify, validate, export.", epilog=EXAMPLES, formatter_class=fmt)
+    f.add_argument("measurements", type=Path, help="campaign CSV (position, pose or distance)")
+    f.add_argument("-o", "--output", type=Path, default=None, help="calibrated URDF to write")
+    f.add_argument("--report", type=Path, default=None, help="JSON report to write (SI units)")
+    f.add_argument("--held-out", type=Path, default=None,
+                   help="held-out measurement CSV to validate against (points, or distances for distance data)")
+    f.add_argument("--plot", type=Path, default=None, help="PNG of held-out errors before/after (needs --held-out)")
+    f.add_argument("--loss", choices=LOSSES, default="linear", help="robust loss (default linear)")
+    f.add_argument("--f-scale", type=_pos_float, default=3.0, help="robust loss knee, in sigmas (default 3)")
+    f.add_argument("--root-link", default=ROOT_LINK, help=f"name of the measurement-frame root link "
+                   f"(default {ROOT_LINK})")
+    f.add_argument("--json", action="store_true", help="print the report as JSON (SI)")
+    _common(f)
+    f.set_defaults(func=run_fit)
+
+    q = csub.add_parser("poses", help="choose calibration poses by an observability index",
+                        description="Greedy + exchange pose selection from random candidates.",
+                        epilog=EXAMPLES, formatter_class=fmt)
+    q.add_argument("--measurement", choices=MEASUREMENTS, default="position", help="what will be measured")
+    q.add_argument("--candidates", type=_pos_int, default=2000, help="random candidate configurations")
+    q.add_argument("--n", type=_pos_int, default=30, help="poses (pairs for distance) to choose (default 30)")
+    q.add_argument("--index", choices=INDICES, default="O1",
+                   help="O1 det^(1/m)/sqrt(N), O2 1/cond, O3 s_min, O4 noise amplification (default O1)")
+    q.add_argument("--compare", type=_pos_int, default=50,
+                   help="random campaign size to compare the accuracy with (default 50)")
+    q.add_argument("--seed", type=int, default=0, help="seed of the candidates")
+    q.add_argument("-o", "--output", type=Path, default=None, help="CSV of the chosen configurations")
+    q.add_argument("--json", action="store_true", help="print JSON (SI)")
+    _common(q)
+    q.set_defaults(func=run_poses)
+
+
+def _chain(args: argparse.Namespace):
+    arm = load_manipulator(args)
+    return arm, Chain.from_manipulator(arm, args.frame)
+
+
+def _noise(args: argparse.Namespace) -> Noise:
+    return Noise(sigma=args.sigma, sigma_rot=args.sigma_rot)
+
+
+def run_simulate(args: argparse.Namespace) -> int:
+    """Simulate a campaign."""
+    arm, chain = _chain(args)
+    if not 0 <= args.outliers < 0.5:
+        raise InvalidParameter(f"--outliers must be in [0, 0.5), got {args.outliers}")
+    spreads = Spreads(placement_m=args.spread_m, placement_rad=args.spread_rad, offset_m=args.spread_m,
+                      offset_rad=args.spread_rad, base_m=args.frame_spread_m, base_rad=args.frame_spread_rad,
+                      tool_m=args.frame_spread_m, tool_rad=args.frame_spread_rad)
+    robot = true_robot(chain, spreads, args.seed)
+    rng = np.random.default_rng(args.seed + 1)
+    if args.configurations is not None:
+        Q = read_campaign(args.configurations, arm.joint_names, args.frame)
+        Q = Q if isinstance(Q, np.ndarray) else Q.Q
+    else:
+        Q = arm.random_configuration(rng, args.poses)
+    noise = _noise(args)
+    chunks = range(0, len(Q), 2000)
+    parts = []
+    for start in tqdm(chunks, desc="measuring", unit="chunk", file=sys.stderr,
+                      disable=args.no_progress or len(Q) <= 2000):
+        parts.append(measure(chain, robot, Q[start:start + 2000], args.measurement, noise, rng,
+                             args.outliers, args.outlier_size))
+    campaign = parts[0] if len(parts) == 1 else _concat(parts)
+    comment = (f"bushing-pin calibrate simulate: measurement={args.measurement} seed={args.seed} "
+               f"sigma_m={args.sigma} sigma_rot_rad={args.sigma_rot} outliers={args.outliers} frame={args.frame}")
+    write_campaign(args.output, campaign, comment)
+    print(f"wrote {args.output}: {campaign.n_measurements} {args.measurement} measurements at "
+          f"{campaign.n_configurations} configurations (sigma {args.sigma * 1e3:.3f} mm)")
+    if args.held_out is not None:
+        Qh = arm.random_configuration(rng, args.held_out_poses)
+        kind = "distance" if args.measurement == "distance" else "position"
+        exact = Noise(sigma=1e-300, sigma_rot=1e-300)
+        held = measure(chain, robot, Qh, kind, exact, rng, pairs=cycle_pairs(len(Qh), rng) if kind == "distance"
+                       else None)
+        write_campaign(args.held_out, held, f"noise-free true {kind} measurements at held-out configurations, "
+                                            f"seed={args.seed}")
+        print(f"wrote {args.held_out}: {held.n_measurements} noise-free held-out {kind} measurements")
+    if args.true_urdf is not None:
+        from bushing_pin.calibration.export import write_calibrated_urdf
+
+        write_calibrated_urdf(args.true_urdf, _urdf_text(arm), chain, robot.layout, robot.x,
+                              comment=f"true robot drawn by bushing-pin calibrate simulate, seed {args.seed}")
+        print(f"wrote {args.true_urdf} (true robot; root link {ROOT_LINK})")
+    if args.truth is not None:
+        atomic_write_json(args.truth, robot.to_dict())
+        print(f"wrote {args.truth} (true parameters, SI)")
+    return 0
+
+
+def _concat(parts: list[Campaign]) -> Campaign:
+    first = parts[0]
+    if first.measurement == "distance":
+        offsets = np.cumsum([0] + [p.n_configurations for p in parts[:-1]])
+        return Campaign("distance", first.joint_names, np.concatenate([p.Q for p in parts]),
+                        pairs=np.concatenate([p.pairs + o for p, o in zip(parts, offsets)]),
+                        distances=np.concatenate([p.distances for p in parts]), frame=first.frame)
+    return Campaign(first.measurement, first.joint_names, np.concatenate([p.Q for p in parts]),
+                    points=np.concatenate([p.points for p in parts]),
+                    quats=None if first.quats is None else np.concatenate([p.quats for p in parts]), frame=first.frame)
+
+
+def _urdf_text(arm) -> str:
+    path = Path(arm.source)
+    if not path.is_file():
+        raise MalformedFile(f"the model was not loaded from a URDF file ({arm.source})")
+    return path.read_text(encoding="utf-8")
+
+
+def run_fit(args: argparse.Namespace) -> int:
+    """Fit a campaign."""
+    arm, chain = _chain(args)
+    campaign = read_campaign(args.measurements, arm.joint_names, args.frame)
+    if isinstance(campaign, np.ndarray):
+        raise MalformedFile(f"{args.measurements}: has configurations only; a campaign needs x,y,z "
+                            "(position), x,y,z,qx,qy,qz,qw (pose) or i,j,distance (distance) columns")
+    noise = _noise(args)
+    options = FitOptions(loss=args.loss, f_scale=args.f_scale)
+    result = identify(chain, campaign, noise, options)
+    report = {"campaign": {"file": str(args.measurements), **campaign.to_dict()}, **result.to_dict()}
+    validation = None
+    if args.held_out is not None:
+        reference = read_campaign(args.held_out, arm.joint_names, args.frame)
+        if isinstance(reference, np.ndarray):
+            raise MalformedFile(f"{args.held_out}: held-out file needs measurements, not configurations only")
+        nominal = identify(chain, campaign, noise, FitOptions(loss=args.loss, f_scale=args.f_scale,
+                                                              groups=("base", "tool"), raise_on_failure=False,
+                                                              refit_inliers=False))
+        validation = validate(chain, result, campaign, reference, nominal=nominal)
+        report["validation"] = {"file": str(args.held_out), "nominal_model": "nominal joints, base and tool fitted",
+                                **validation.to_dict()}
+        if args.plot is not None:
+            from bushing_pin.calibration.plots import write_error_plot
+
+            write_error_plot(args.plot, validation.per_measurement_nominal, validation.per_measurement_calibrated,
+                             validation.cramer_rao_rms, title=f"{campaign.measurement} calibration, held-out",
+                             quantity="distance error" if validation.measurement == "distance" else "position error")
+            report["plot"] = str(args.plot)
+    elif args.plot is not None:
+        raise InvalidParameter("--plot needs --held-out (the plot shows held-out errors)")
+    if args.output is not None:
+        write_calibrated_urdf(args.output, _urdf_text(arm), chain, result.layout, result.x, args.root_link,
+                              comment=f"calibrated by bushing-pin calibrate fit from {args.measurements.name}")
+        report["calibrated_urdf"] = str(args.output)
+    if args.report is not None:
+        atomic_write_json(args.report, report)
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return 0
+    _print_fit(result, validation, args)
+    return 0
+
+
+def _print_fit(result, validation, args) -> None:
+    c = result.convergence
+    print(result.identifiability.summary())
+    print(f"solver: {'converged' if c.success else 'NOT converged'} ({c.message}); {c.nfev} evaluations, "
+          f"{c.seconds * 1e3:.1f} ms; RMS residual {result.rms_before * 1e3:.4f} -> {result.rms_after * 1e3:.4f} mm; "
+          f"variance factor {result.variance_factor:.3f}; {len(result.outliers)} outliers flagged")
+    print(f"{'parameter':45s} {'value':>12s} {'std error':>12s}")
+    for i, se in zip(result.base_indices, result.std_errors):
+        name = result.layout.names[i]
+        k = 1e3
+        unit = "mm" if name.endswith("_m") else "mrad"
+        print(f"{name:45s} {result.x[i] * k:9.4f} {unit:4s} {se * k:9.4f} {unit}")
+    if validation is not None:
+        v = validation
+        print(f"held-out {v.measurement} errors over {v.n}: nominal (base/tool fitted) RMS {v.rms_nominal * 1e3:.4f} mm"
+              f" max {v.max_nominal * 1e3:.4f} mm; calibrated RMS {v.rms_calibrated * 1e3:.4f} mm max "
+              f"{v.max_calibrated * 1e3:.4f} mm; Cramer-Rao floor {v.cramer_rao_rms * 1e3:.4f} mm "
+              f"(ratio {v.ratio:.2f})")
+    for path in (args.output, args.report, args.plot):
+        if path is not None:
+            print(f"wrote {path}")
+
+
+def run_poses(args: argparse.Namespace) -> int:
+    """Choose poses."""
+    arm, chain = _chain(args)
+    rng = np.random.default_rng(args.seed)
+    noise = _noise(args)
+    Qc = arm.random_configuration(rng, args.candidates)
+    pairs = cycle_pairs(len(Qc), rng) if args.measurement == "distance" else None
+    if args.measurement == "distance":  # more candidate pairs than configurations: add a second cycle
+        pairs = np.concatenate([pairs, cycle_pairs(len(Qc), rng)])
+    cs = candidate_set(chain, args.measurement, Qc, noise, pairs)
+    Qt = arm.random_configuration(rng, 300)
+    layout = chain.layout(args.measurement)
+    pred = chain.predict(layout.zeros(), Qt, layout)
+    G = pred.J_point[:, :, list(cs.base_indices)]
+    if args.measurement == "distance":
+        tp = cycle_pairs(len(Qt), rng)
+        diff = pred.p[tp[:, 1]] - pred.p[tp[:, 0]]
+        u = diff / np.linalg.norm(diff, axis=1, keepdims=True)
+        G = np.einsum("ka,kam->km", u, G[tp[:, 1]] - G[tp[:, 0]])[:, None, :]
+    n_max = max(args.n, args.compare)
+    if n_max > len(Qc):
+        raise InvalidParameter(f"--n and --compare must be <= --candidates ({len(Qc)})")
+    with tqdm(total=args.n, desc=f"selecting ({args.index})", unit="pose", file=sys.stderr,
+              disable=args.no_progress) as bar:
+        sel = select_poses(cs.scaled, args.n, args.index, progress=bar.update)
+    chosen = np.array(sel.indices)
+    random_sets = [rng.choice(len(cs.blocks), args.compare, replace=False) for _ in range(20)]
+    rms_random = float(np.mean([expected_rms(cs.blocks[s], G) for s in random_sets]))
+    rms_sel = expected_rms(cs.blocks[chosen], G)
+    obs_sel = observability(cs.scaled[chosen].reshape(-1, cs.blocks.shape[-1]), args.n)
+    obs_all = [observability(cs.scaled[s].reshape(-1, cs.blocks.shape[-1]), args.compare) for s in random_sets]
+    obs_rand = Observability(**{k: float(np.mean([o.get(k) for o in obs_all])) for k in INDICES},
+                             n_measurements=args.compare, singular_values=obs_all[0].singular_values)
+    needed = poses_needed(cs, G, rms_random, n_max, args.index)
+    out = {"measurement": args.measurement, "index": args.index, "candidates": len(cs.blocks), "n": args.n,
+           "selection": sel.to_dict(), "observability_selected": obs_sel.to_dict(),
+           "observability_random": obs_rand.to_dict(), "cramer_rao_rms_selected_m": rms_sel,
+           "compare_random_n": args.compare, "cramer_rao_rms_random_m": rms_random,
+           "selected_poses_for_random_accuracy": needed}
+    if args.output is not None:
+        if args.measurement == "distance":
+            rows = np.unique(cs.pairs[chosen].reshape(-1))
+            write_configurations(args.output, arm.joint_names, Qc[rows],
+                                 comment=f"{len(rows)} configurations of {args.n} chosen distance pairs ({args.index})")
+        else:
+            write_configurations(args.output, arm.joint_names, Qc[chosen],
+                                 comment=f"{args.n} configurations chosen by {args.index} from {len(Qc)} candidates")
+        out["output"] = str(args.output)
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    print(f"{args.measurement}: {len(cs.base_indices)} base parameters, {len(cs.blocks)} candidates, "
+          f"index {args.index}")
+    print("(O1..O4 of the random sets: mean over 20 sets)")
+    print(f"{'':28s} {'O1':>10s} {'O2':>10s} {'O3':>10s} {'O4':>10s} {'CR RMS (mm)':>12s}")
+    print(f"{'selected ' + str(args.n):28s} {obs_sel.O1:10.4g} {obs_sel.O2:10.4g} {obs_sel.O3:10.4g} "
+          f"{obs_sel.O4:10.4g} {rms_sel * 1e3:12.5f}")
+    print(f"{'random ' + str(args.compare) + ' (mean of 20)':28s} {obs_rand.O1:10.4g} {obs_rand.O2:10.4g} "
+          f"{obs_rand.O3:10.4g} {obs_rand.O4:10.4g} {rms_random * 1e3:12.5f}")
+    unit = "distance pairs" if args.measurement == "distance" else "poses"
+    if needed is None:
+        print(f"no selected set up to {n_max} {unit} reaches the accuracy of {args.compare} random {unit}")
+    else:
+        print(f"{needed} selected {unit} reach the accuracy of {args.compare} random {unit} "
+              f"({args.compare - needed} fewer, {100 * (1 - needed / args.compare):.0f}%)")
+    if args.output is not None:
+        print(f"wrote {args.output}")
+    return 0

@@ -1,0 +1,79 @@
+"""``bushing-pin calibrate``: simulate -> fit -> report/URDF/plot, poses, and one-line errors."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from bushing_pin.cli import main
+
+
+def test_simulate_fit_round_trip(tmp_path, capsys):
+    c, h = tmp_path / "campaign.csv", tmp_path / "held.csv"
+    assert main(["calibrate", "simulate", "--measurement", "position", "--poses", "50", "--seed", "3",
+                 "-o", str(c), "--held-out", str(h), "--true-urdf", str(tmp_path / "true.urdf"),
+                 "--truth", str(tmp_path / "truth.json"), "--no-progress"]) == 0
+    out, rep, png = tmp_path / "cal.urdf", tmp_path / "report.json", tmp_path / "errors.png"
+    assert main(["calibrate", "fit", str(c), "-o", str(out), "--report", str(rep), "--held-out", str(h),
+                 "--plot", str(png)]) == 0
+    text = capsys.readouterr().out
+    assert "21 identifiable parameters" in text and "Cramer-Rao" in text
+    report = json.loads(rep.read_text())
+    assert report["identifiability"]["rank"] == 21
+    v = report["validation"]
+    assert v["rms_calibrated_m"] < 0.1 * v["rms_nominal_m"]
+    assert v["ratio_to_floor"] < 2.0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    truth = json.loads((tmp_path / "truth.json").read_text())
+    assert truth["seed"] == 3 and "luffing.offset_rad" in truth["parameters"]
+    # the calibrated URDF is close to the true one at a held-out configuration (both in the measurement frame)
+    q = np.array([0.3, 0.8, 0.5, 0.4, 0.3, 1.2, 0.4])
+    poses = []
+    for path in (out, tmp_path / "true.urdf"):
+        model = pin.buildModelFromUrdf(str(path))
+        data = model.createData()
+        pin.framesForwardKinematics(model, data, q)
+        poses.append(data.oMf[model.getFrameId("hook_tcp")].translation)
+    assert np.linalg.norm(poses[0] - poses[1]) < 2e-4
+
+
+def test_fit_json_and_distance(tmp_path, capsys):
+    c = tmp_path / "d.csv"
+    assert main(["calibrate", "simulate", "--measurement", "distance", "--seed", "1", "-o", str(c),
+                 "--outliers", "0.05", "--no-progress"]) == 0
+    capsys.readouterr()
+    assert main(["calibrate", "fit", str(c), "--loss", "huber", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["identifiability"]["rank"] == 15 and report["measurement"] == "distance"
+    assert len(report["outliers"]) >= 1
+
+
+def test_poses_command(tmp_path, capsys):
+    out = tmp_path / "poses.csv"
+    assert main(["calibrate", "poses", "--candidates", "400", "--n", "25", "--compare", "40", "-o", str(out),
+                 "--json", "--no-progress"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["cramer_rao_rms_selected_m"] < report["cramer_rao_rms_random_m"]
+    assert report["selected_poses_for_random_accuracy"] < 40
+    assert main(["calibrate", "simulate", "--configurations", str(out), "-o", str(tmp_path / "c.csv"),
+                 "--no-progress"]) == 0
+    assert "25 position measurements" in capsys.readouterr().out
+
+
+def test_malformed_file_is_one_line_exit_2(tmp_path, capsys):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("longitudinal_slide,x,y,z\n0,0,0,0\n")
+    assert main(["calibrate", "fit", str(bad)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "missing joint column" in err and "line 1" in err
+
+
+@pytest.mark.parametrize("action", ["simulate", "fit", "poses"])
+def test_help_has_an_example(action, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["calibrate", action, "--help"])
+    assert exc.value.code == 0
+    assert "bushing-pin calibrate fit campaign.csv" in capsys.readouterr().out
