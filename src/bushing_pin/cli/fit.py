@@ -1,0 +1,70 @@
+"""``bushing-pin fit``: fit a cylinder to a point cloud file (PLY or CSV, metres).
+
+For a cloud from a real scanner: robust geometric least squares on the radial
+residual (MAD trimming). When the file carries ray directions (``vx vy vz``)
+the range residual along each ray is minimised instead (maximum likelihood for
+a laser profiler's range noise); ``--no-rays`` ignores them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from bushing_pin.io import atomic_write_json
+from bushing_pin.scan.cylinder import fit_cylinder
+from bushing_pin.scan.plots import save_fit_png
+from bushing_pin.scan.ply import read_cloud
+
+EXAMPLES = """examples:
+  bushing-pin scan --out cloud.ply && bushing-pin fit cloud.ply
+  bushing-pin fit cloud.csv --json
+  bushing-pin fit scan.ply --plot fit.png --out fit.json --trim 3
+
+file formats: PLY (ascii or binary; vertex x y z in m, optional profile, vx vy vz)
+or CSV with a header row (x,y,z[,profile][,vx,vy,vz]; '#' lines are comments).
+"""
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``fit`` subcommand."""
+    p = sub.add_parser("fit", help="robust cylinder fit of a point cloud file (m; prints mm, deg)",
+                       description=__doc__, epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("cloud", type=Path, help="point cloud, .ply or .csv (coordinates in m)")
+    p.add_argument("--trim", type=float, default=3.5,
+                   help="outlier threshold in robust standard deviations of the residual (default 3.5, >= 2)")
+    p.add_argument("--no-rays", action="store_true", help="ignore ray directions in the file (fit rho - R)")
+    p.add_argument("--plain", action="store_true", help="no outlier rejection (plain least squares)")
+    p.add_argument("--out", type=Path, default=None, metavar="FILE.json", help="write the fit as JSON (SI units)")
+    p.add_argument("--plot", type=Path, default=None, metavar="FILE.png", help="PNG of the cloud and fitted cylinder")
+    p.add_argument("--json", action="store_true", help="print JSON (SI units) instead of a table")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Read, fit, report; returns the exit status."""
+    cloud = read_cloud(args.cloud)
+    rays = None if args.no_rays else cloud.directions
+    fit = fit_cylinder(cloud.points, directions=rays, trim=args.trim, robust=not args.plain)
+    out = {"file": str(args.cloud), "used_rays": rays is not None, "fit": fit.to_dict()}
+    if args.out is not None:
+        atomic_write_json(args.out, out)
+    if args.plot is not None:
+        save_fit_png(args.plot, cloud.points, fit, cloud.profile, title=f"cylinder fit of {args.cloud.name}")
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    print(f"{args.cloud}: {fit.n_points} points, {fit.n_inliers} inliers"
+          f"{' (ray-aware fit)' if rays is not None else ''}")
+    print(f"  point      {' '.join(f'{v * 1e3:11.4f}' for v in fit.point)} mm (at the cloud centroid)")
+    print(f"  direction  {' '.join(f'{v:11.7f}' for v in fit.direction)}")
+    print(f"  radius     {fit.radius * 1e3:11.4f} mm   RMS residual {fit.rms * 1e3:.4f} mm")
+    print(f"  std. errors: axis {np.degrees(fit.direction_se):.5f} deg, point {fit.point_se * 1e3:.4f} mm, "
+          f"radius {fit.radius_se * 1e3:.4f} mm")
+    for path in (args.out, args.plot):
+        if path is not None:
+            print(f"wrote {path}")
+    return 0

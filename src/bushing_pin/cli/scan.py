@@ -1,0 +1,167 @@
+"""``bushing-pin scan``: scan the bushing with the virtual profiler, fit the cylinder, aim the hook.
+
+The arm is coarse-positioned with the analytic IK (boom parallel to the
+bushing, scanner 0.5 m from its surface), then boom_translation sweeps the
+lower scanner along the bushing; each profile is taken at the Pinocchio
+placement of the scanner, so the cloud is in base_link. The cloud is fitted
+(robust geometric least squares, ray-aware), the hoisting-hole target is built
+from the fit and solved with the analytic IK, and the hook's landing error
+against the true hole is reported. ``--table1`` prints the paper's Table 1 next
+to ours instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from bushing_pin.cli._common import add_urdf_option, load_manipulator
+from bushing_pin.errors import InvalidParameter
+from bushing_pin.io import atomic_write_json
+from bushing_pin.scan.cylinder import CylinderFit, fit_cylinder
+from bushing_pin.scan.plots import save_fit_png
+from bushing_pin.scan.ply import PointCloud, write_cloud
+from bushing_pin.scan.profiler import ProfilerSettings, add_outliers
+from bushing_pin.scan.sweep import SCANNER_FRAMES, ScanPlan, scan_bushing
+from bushing_pin.scan.table1 import reproduce_table1
+from bushing_pin.scan.target import hook_target_from_fit
+from bushing_pin.scan.units import parse_angle, parse_length
+from bushing_pin.scene import Bushing, axis_angle_deg
+
+EXAMPLES = """examples:
+  bushing-pin scan                                   # the paper's scan: 39 profiles, 15 effective, 9540 points
+  bushing-pin scan --noise 1mm --outliers 0.03 --out cloud.ply --plot scan.png
+  bushing-pin scan --noise 0.2mm --out cloud.csv --fit-json fit.json --json
+  bushing-pin scan --table1                          # the paper's Table 1 next to ours
+  bushing-pin fit cloud.ply                          # fit a cloud from a file (real scanner)
+
+lengths accept units: 0.2mm, 1 cm, 0.0002 (bare numbers are metres);
+angles: 0.5deg, 2 mrad, 0.01 (bare numbers are radians).
+"""
+
+
+def _length(text: str) -> float:
+    try:
+        return parse_length(text)
+    except InvalidParameter as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from exc
+
+
+def _angle(text: str) -> float:
+    try:
+        return parse_angle(text)
+    except InvalidParameter as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from exc
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``scan`` subcommand."""
+    d, s = ScanPlan(), ProfilerSettings()
+    p = sub.add_parser("scan", help="virtual laser scan of the bushing, cylinder fit, hook target (mm, deg)",
+                       description=__doc__, epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    g = p.add_argument_group("profiler")
+    g.add_argument("--noise", type=_length, default=None, metavar="LENGTH",
+                   help="range noise sigma along the rays (length, e.g. 0.2mm; default 0.2 mm, "
+                        "0 with --table1 like the paper's ROS simulation)")
+    g.add_argument("--dropout", type=float, default=0.0, help="probability that a ray returns nothing (0..1)")
+    g.add_argument("--outliers", type=float, default=0.0,
+                   help="fraction of points replaced by spurious returns 5-100 mm off along their ray (0..1)")
+    g.add_argument("--fov", type=_angle, default=s.fov, metavar="ANGLE",
+                   help=f"fan angle (angle; default {np.degrees(s.fov):.1f} deg)")
+    g.add_argument("--points-per-profile", type=int, default=s.n_points,
+                   help=f"rays per profile (default {s.n_points})")
+    g.add_argument("--range", type=_length, nargs=2, default=(s.min_range, s.max_range), metavar=("MIN", "MAX"),
+                   help=f"measuring window (lengths; default {s.min_range} {s.max_range} m)")
+    g = p.add_argument_group("sweep")
+    g.add_argument("--profiles", type=int, default=d.n_profiles, help=f"profiles (stations) (default {d.n_profiles})")
+    g.add_argument("--spacing", type=_length, default=d.spacing, metavar="LENGTH",
+                   help=f"boom travel between profiles (length; default {d.spacing * 1e3:.0f} mm)")
+    g.add_argument("--clearance", type=_length, default=d.clearance, metavar="LENGTH",
+                   help=f"scanner-to-surface distance (length; default {d.clearance} m)")
+    g.add_argument("--misalignment", type=_angle, default=d.misalignment, metavar="ANGLE",
+                   help="coarse-positioning yaw error of the boom (angle; default 0)")
+    g.add_argument("--scanner", choices=SCANNER_FRAMES, default=d.scanner, help="scanner frame (default lower)")
+    g.add_argument("--seed", type=int, default=0, help="random seed of noise, dropout and outliers (default 0)")
+    g = p.add_argument_group("output")
+    g.add_argument("--out", type=Path, action="append", default=[], metavar="FILE",
+                   help="write the cloud (m) as .ply or .csv; repeatable")
+    g.add_argument("--fit-json", type=Path, default=None, metavar="FILE", help="write the fit and target as JSON (SI)")
+    g.add_argument("--plot", type=Path, default=None, metavar="FILE.png", help="PNG of the cloud and fitted cylinder")
+    g.add_argument("--json", action="store_true", help="print JSON (SI units) instead of tables")
+    g.add_argument("--table1", action="store_true", help="print the paper's Table 1 next to ours and exit")
+    add_urdf_option(p)
+    p.set_defaults(func=run)
+
+
+def _fit_errors(fit: CylinderFit, truth: Bushing) -> dict[str, float]:
+    return {"axis_angle_error_rad": float(np.radians(axis_angle_deg(fit.direction, truth.direction))),
+            "axis_position_error_m": float(truth.distance_to_axis(fit.point[None])[0]),
+            "radius_error_m": fit.radius - truth.radius}
+
+
+def run(args: argparse.Namespace) -> int:
+    """Scan, fit, target; returns the exit status."""
+    arm = load_manipulator(args)
+    for name in ("dropout", "outliers"):
+        if not 0.0 <= getattr(args, name) < 1.0:
+            raise InvalidParameter(f"--{name} = {getattr(args, name)} must be in [0, 1)")
+    sigma = args.noise if args.noise is not None else (0.0 if args.table1 else 0.0002)
+    settings = ProfilerSettings(fov=args.fov, n_points=args.points_per_profile, min_range=args.range[0],
+                                max_range=args.range[1], sigma=sigma, dropout=args.dropout)
+    plan = ScanPlan(n_profiles=args.profiles, spacing=args.spacing, clearance=args.clearance,
+                    misalignment=args.misalignment, scanner=args.scanner)
+    if args.table1:
+        report = reproduce_table1(arm, settings, plan, args.seed)
+        print(json.dumps(report.to_dict(), indent=2) if args.json else report.text())
+        return 0
+    truth = Bushing()
+    rng = np.random.default_rng(args.seed)
+    scan = scan_bushing(arm, truth, settings, plan, rng)
+    if len(scan.points) == 0:
+        raise InvalidParameter(f"no effective profile among {scan.n_profiles}: hits per profile "
+                               f"{scan.hits.tolist()}; check --range, --clearance, --fov")
+    points = scan.points
+    if args.outliers > 0:
+        points, _ = add_outliers(points, scan.directions, args.outliers, rng)
+    cloud = PointCloud(points, scan.profile, scan.directions)
+    fit = fit_cylinder(points, directions=scan.directions, reference_direction=truth.direction)
+    target = hook_target_from_fit(arm, fit, truth)
+    for path in args.out:
+        write_cloud(path, cloud)
+    if args.plot is not None:
+        save_fit_png(args.plot, points, fit, scan.profile,
+                     title=f"virtual scan: {scan.n_effective}/{scan.n_profiles} profiles, sigma "
+                           f"{settings.sigma * 1e3:g} mm")
+    out = {"scan": scan.summary(), "fit": fit.to_dict(), "fit_errors": _fit_errors(fit, truth),
+           "hook_target": target.to_dict(), "files": [str(p) for p in args.out]}
+    if args.fit_json is not None:
+        atomic_write_json(args.fit_json, out)
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    err = out["fit_errors"]
+    print(f"scan ({plan.scanner}): {scan.n_profiles} profiles, {scan.n_effective} effective, {len(points)} points")
+    print(f"fit:  point  {' '.join(f'{v * 1e3:11.4f}' for v in fit.point)} mm (at the cloud centroid)")
+    print(f"      axis   {' '.join(f'{v:11.7f}' for v in fit.direction)}")
+    print(f"      radius {fit.radius * 1e3:11.4f} mm   RMS {fit.rms * 1e3:.4f} mm   inliers {fit.n_inliers}/"
+          f"{fit.n_points}")
+    print(f"      std. errors: axis {np.degrees(fit.direction_se):.5f} deg, point {fit.point_se * 1e3:.4f} mm, "
+          f"radius {fit.radius_se * 1e3:.4f} mm")
+    print(f"vs truth: axis {np.degrees(err['axis_angle_error_rad']):.5f} deg, point-to-axis "
+          f"{err['axis_position_error_m'] * 1e3:.4f} mm, radius {err['radius_error_m'] * 1e3:+.4f} mm")
+    print("hook target (lower hole) from the fit, analytic IK:")
+    for name, kind, v in zip(arm.joint_names, (j.kind for j in arm.joints), target.q):
+        print(f"  {name:20s} {np.degrees(v):10.4f} deg" if kind == "revolute" else f"  {name:20s} {v * 1e3:10.2f} mm")
+    print(f"  hook lands {target.hook_error * 1e3:.4f} mm from the true hole target "
+          f"(upper hook {target.upper_hook_error * 1e3:.4f} mm; boom {np.degrees(target.boom_angle_error):.5f} deg "
+          "off the true axis)")
+    for path in args.out:
+        print(f"wrote {path}")
+    if args.plot is not None:
+        print(f"wrote {args.plot}")
+    if args.fit_json is not None:
+        print(f"wrote {args.fit_json}")
+    return 0

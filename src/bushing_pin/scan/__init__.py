@@ -1,0 +1,38 @@
+"""Bushing localisation: virtual laser profiler driven by the arm, robust cylinder fit, hook target.
+
+Data flow: :mod:`~bushing_pin.scan.sweep` moves the :mod:`~bushing_pin.scan.profiler`
+along the bushing with the arm (Pinocchio placements) -> point cloud in
+``base_link`` -> :func:`~bushing_pin.scan.cylinder.fit_cylinder` ->
+:mod:`~bushing_pin.scan.target` (hoisting-hole target, analytic IK).
+:mod:`~bushing_pin.scan.crlb` gives the Cramer-Rao floor of the fit,
+:mod:`~bushing_pin.scan.table1` reproduces the paper's Table 1.
+"""
+
+from bushing_pin.scan.crlb import CylinderFloor, cylinder_crlb
+from bushing_pin.scan.cylinder import CylinderFit, fit_cylinder
+from bushing_pin.scan.ply import PointCloud, read_cloud, write_cloud
+from bushing_pin.scan.profiler import ProfilerSettings, add_outliers, intersect_bushing, take_profile
+from bushing_pin.scan.sweep import ScanPlan, ScanResult, scan_bushing, scanning_configuration, sweep
+from bushing_pin.scan.target import HookTargetResult, fitted_bushing, hook_target_from_fit
+
+__all__ = [
+    "CylinderFit",
+    "CylinderFloor",
+    "HookTargetResult",
+    "PointCloud",
+    "ProfilerSettings",
+    "ScanPlan",
+    "ScanResult",
+    "add_outliers",
+    "cylinder_crlb",
+    "fit_cylinder",
+    "fitted_bushing",
+    "hook_target_from_fit",
+    "intersect_bushing",
+    "read_cloud",
+    "scan_bushing",
+    "scanning_configuration",
+    "sweep",
+    "take_profile",
+    "write_cloud",
+]

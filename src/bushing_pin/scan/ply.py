@@ -1,0 +1,256 @@
+"""Point clouds on disk: PLY (ASCII or binary) and CSV, atomic writes, line-numbered errors.
+
+A cloud is ``x y z`` in metres (base frame), optionally with the per-point
+profile index (``profile``) and the unit ray direction (``vx vy vz``) that a
+laser profiler knows; :func:`~bushing_pin.scan.cylinder.fit_cylinder` uses the
+ray directions when present.
+
+* PLY: we write ``format ascii 1.0`` with one ``vertex`` element; we read
+  ASCII, ``binary_little_endian`` and ``binary_big_endian`` with scalar vertex
+  properties (other elements after ``vertex`` are ignored).
+* CSV: a header row naming the columns (``x,y,z`` required, ``profile`` and
+  ``vx,vy,vz`` optional, any order); ``#`` lines are comments.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from bushing_pin.errors import InvalidParameter, MalformedFile
+from bushing_pin.io import atomic_write_text
+
+_PLY_TYPES = {
+    "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2",
+    "ushort": "u2", "uint16": "u2", "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
+    "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
+}
+
+
+@dataclass(frozen=True)
+class PointCloud:
+    """Points with optional scanner metadata.
+
+    Attributes:
+        points: ``(N, 3)`` coordinates (m).
+        profile: ``(N,)`` int profile index, or ``None``.
+        directions: ``(N, 3)`` unit ray directions, or ``None``.
+    """
+
+    points: np.ndarray
+    profile: np.ndarray | None = None
+    directions: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        pts = np.asarray(self.points, dtype=float)
+        if pts.ndim != 2 or pts.shape[1] != 3:
+            raise InvalidParameter(f"points must have shape (N, 3), got {pts.shape}")
+        object.__setattr__(self, "points", pts)
+        if self.profile is not None:
+            prof = np.asarray(self.profile).astype(int)
+            if prof.shape != (len(pts),):
+                raise InvalidParameter(f"profile must have shape ({len(pts)},), got {prof.shape}")
+            object.__setattr__(self, "profile", prof)
+        if self.directions is not None:
+            dirs = np.asarray(self.directions, dtype=float)
+            if dirs.shape != pts.shape:
+                raise InvalidParameter(f"directions must have shape {pts.shape}, got {dirs.shape}")
+            object.__setattr__(self, "directions", dirs)
+
+    def columns(self) -> list[str]:
+        """Column names in file order."""
+        cols = ["x", "y", "z"]
+        if self.profile is not None:
+            cols.append("profile")
+        if self.directions is not None:
+            cols += ["vx", "vy", "vz"]
+        return cols
+
+    def _rows(self) -> list[list[str]]:
+        rows = []
+        for i in range(len(self.points)):
+            row = [repr(float(v)) for v in self.points[i]]
+            if self.profile is not None:
+                row.append(str(int(self.profile[i])))
+            if self.directions is not None:
+                row += [repr(float(v)) for v in self.directions[i]]
+            rows.append(row)
+        return rows
+
+
+# ------------------------------------------------------------------- writing
+def write_ply(path: str | os.PathLike[str], cloud: PointCloud, comment: str = "bushing-pin point cloud (m)") -> Path:
+    """Write ``cloud`` as ASCII PLY, atomically."""
+    props = {"x": "double", "y": "double", "z": "double", "profile": "int", "vx": "float", "vy": "float",
+             "vz": "float"}
+    lines = ["ply", "format ascii 1.0", f"comment {comment}", f"element vertex {len(cloud.points)}"]
+    lines += [f"property {props[c]} {c}" for c in cloud.columns()]
+    lines.append("end_header")
+    lines += [" ".join(r) for r in cloud._rows()]
+    return atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+def write_csv(path: str | os.PathLike[str], cloud: PointCloud) -> Path:
+    """Write ``cloud`` as CSV with a header row, atomically."""
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(cloud.columns())
+    writer.writerows(cloud._rows())
+    return atomic_write_text(path, buf.getvalue())
+
+
+def write_cloud(path: str | os.PathLike[str], cloud: PointCloud) -> Path:
+    """Write by suffix: ``.ply`` or ``.csv``."""
+    suffix = Path(path).suffix.lower()
+    if suffix == ".ply":
+        return write_ply(path, cloud)
+    if suffix == ".csv":
+        return write_csv(path, cloud)
+    raise InvalidParameter(f"cloud file {path} must end in .ply or .csv, got {suffix!r}")
+
+
+# ------------------------------------------------------------------- reading
+def _from_columns(names: list[str], data: np.ndarray, source: str) -> PointCloud:
+    for required in ("x", "y", "z"):
+        if required not in names:
+            raise MalformedFile(f"{source}: no '{required}' column/property (have {names})")
+    col = {n: i for i, n in enumerate(names)}
+    pts = data[:, [col["x"], col["y"], col["z"]]].astype(float)
+    bad = np.flatnonzero(~np.isfinite(pts).all(axis=1))
+    if len(bad):
+        raise MalformedFile(f"{source}: point {int(bad[0])} is not finite: {pts[bad[0]].tolist()}")
+    profile = data[:, col["profile"]].astype(int) if "profile" in col else None
+    dirs = None
+    if all(k in col for k in ("vx", "vy", "vz")):
+        dirs = data[:, [col["vx"], col["vy"], col["vz"]]].astype(float)
+    return PointCloud(pts, profile, dirs)
+
+
+def read_ply(path: str | os.PathLike[str]) -> PointCloud:
+    """Read a PLY point cloud (vertex x, y, z in metres; optional profile, vx, vy, vz).
+
+    Raises:
+        MalformedFile: missing file, bad header, wrong counts or numbers (with the line number).
+    """
+    target = Path(path)
+    try:
+        raw = target.read_bytes()
+    except OSError as exc:
+        raise MalformedFile(f"cannot read {target}: {exc}") from exc
+    pos, lineno = 0, 0
+    fmt, n_vertex, names, types, in_vertex, seen_vertex = None, None, [], [], False, False
+
+    def next_line() -> str:
+        nonlocal pos, lineno
+        end = raw.find(b"\n", pos)
+        if end < 0:
+            raise MalformedFile(f"{target}:{lineno + 1}: header ends without 'end_header'")
+        line = raw[pos:end].decode("ascii", errors="replace").strip()
+        pos, lineno = end + 1, lineno + 1
+        return line
+
+    if next_line() != "ply":
+        raise MalformedFile(f"{target}:1: not a PLY file (first line must be 'ply')")
+    while True:
+        line = next_line()
+        words = line.split()
+        if not words or words[0] in ("comment", "obj_info"):
+            continue
+        if words[0] == "end_header":
+            break
+        if words[0] == "format":
+            if len(words) != 3 or words[1] not in ("ascii", "binary_little_endian", "binary_big_endian"):
+                raise MalformedFile(f"{target}:{lineno}: unsupported format line {line!r}")
+            fmt = words[1]
+        elif words[0] == "element":
+            if len(words) != 3 or not words[2].isdigit():
+                raise MalformedFile(f"{target}:{lineno}: bad element line {line!r}")
+            in_vertex = words[1] == "vertex"
+            if in_vertex:
+                if seen_vertex or names:
+                    raise MalformedFile(f"{target}:{lineno}: 'vertex' must be the first and only vertex element")
+                n_vertex, seen_vertex = int(words[2]), True
+            elif not seen_vertex:
+                raise MalformedFile(f"{target}:{lineno}: element {words[1]!r} before 'vertex' is not supported")
+        elif words[0] == "property":
+            if not seen_vertex:
+                raise MalformedFile(f"{target}:{lineno}: property outside an element")
+            if in_vertex:
+                if len(words) != 3 or words[1] not in _PLY_TYPES:
+                    raise MalformedFile(f"{target}:{lineno}: vertex properties must be scalar, got {line!r}")
+                types.append(_PLY_TYPES[words[1]])
+                names.append(words[2])
+        else:
+            raise MalformedFile(f"{target}:{lineno}: unknown header line {line!r}")
+    if fmt is None or n_vertex is None:
+        raise MalformedFile(f"{target}: header lacks a 'format' or an 'element vertex' line")
+    if fmt == "ascii":
+        data = np.empty((n_vertex, len(names)))
+        text = raw[pos:].decode("ascii", errors="replace").split("\n")
+        for i in range(n_vertex):
+            where = lineno + i + 1
+            if i >= len(text) or not text[i].strip():
+                raise MalformedFile(f"{target}:{where}: expected {n_vertex} vertices, file ends after {i}")
+            fields = text[i].split()
+            if len(fields) < len(names):
+                raise MalformedFile(f"{target}:{where}: expected {len(names)} values, got {len(fields)}")
+            try:
+                data[i] = [float(v) for v in fields[: len(names)]]
+            except ValueError as exc:
+                raise MalformedFile(f"{target}:{where}: bad number ({exc})") from exc
+    else:
+        endian = "<" if fmt == "binary_little_endian" else ">"
+        dtype = np.dtype([(f"f{i}", endian + t) for i, t in enumerate(types)])
+        if len(raw) - pos < dtype.itemsize * n_vertex:
+            raise MalformedFile(f"{target}: binary body has {len(raw) - pos} bytes, {n_vertex} vertices need "
+                                f"{dtype.itemsize * n_vertex}")
+        rec = np.frombuffer(raw, dtype=dtype, count=n_vertex, offset=pos)
+        data = np.column_stack([rec[f"f{i}"].astype(float) for i in range(len(types))]) if n_vertex else \
+            np.zeros((0, len(types)))
+    return _from_columns(names, data, str(target))
+
+
+def read_csv(path: str | os.PathLike[str]) -> PointCloud:
+    """Read a CSV cloud with a header row (``x,y,z`` in metres; optional ``profile``, ``vx,vy,vz``).
+
+    Raises:
+        MalformedFile: missing file, missing columns, bad numbers (with the line number).
+    """
+    target = Path(path)
+    try:
+        text = target.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise MalformedFile(f"cannot read {target}: {exc}") from exc
+    names: list[str] | None = None
+    rows: list[list[float]] = []
+    for lineno, row in enumerate(csv.reader(io.StringIO(text)), start=1):
+        if not row or not "".join(row).strip() or row[0].lstrip().startswith("#"):
+            continue
+        if names is None:
+            names = [c.strip().lower() for c in row]
+            continue
+        if len(row) != len(names):
+            raise MalformedFile(f"{target}:{lineno}: expected {len(names)} values, got {len(row)}")
+        try:
+            rows.append([float(v) for v in row])
+        except ValueError as exc:
+            raise MalformedFile(f"{target}:{lineno}: bad number ({exc})") from exc
+    if names is None:
+        raise MalformedFile(f"{target}: empty file (no header row)")
+    data = np.array(rows, dtype=float).reshape(len(rows), len(names))
+    return _from_columns(names, data, str(target))
+
+
+def read_cloud(path: str | os.PathLike[str]) -> PointCloud:
+    """Read by suffix: ``.ply`` or ``.csv``."""
+    suffix = Path(path).suffix.lower()
+    if suffix == ".ply":
+        return read_ply(path)
+    if suffix == ".csv":
+        return read_csv(path)
+    raise MalformedFile(f"cloud file {path} must end in .ply or .csv, got {suffix!r}")

@@ -1,0 +1,232 @@
+"""Virtual line-laser profiler: a fan of rays against the bushing (cylinder + cap).
+
+The profiler sits at a scanner frame (``lower_scanner`` or ``upper_scanner``):
+its optical axis is the frame's +z, the laser fan lies in the frame's x-z plane
+(across the boom), ray ``k`` leaves the origin along
+``(sin phi_k, 0, cos phi_k)`` with ``phi_k`` evenly spaced over the field of view.
+
+Each ray is intersected exactly with the bushing solid: the finite cylinder
+``s_tip <= s <= s_flange`` (lateral surface, radius ``radius``) united with the
+equalising cap (a sphere of ``cap_radius`` centred on the axis at ``s_tip``).
+The first hit is kept if its range lies inside the measuring window
+``[min_range, max_range]``; Gaussian range noise (along the ray) and random
+dropout are then applied. The flange end disc is not modelled (it sits inside
+the transformer turret).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from bushing_pin.errors import InvalidParameter
+from bushing_pin.scene import Bushing
+
+#: Surface labels of a hit.
+SURFACE_CYLINDER = 0
+SURFACE_CAP = 1
+
+
+@dataclass(frozen=True)
+class ProfilerSettings:
+    """Line-laser profiler parameters (SI units).
+
+    Attributes:
+        fov: full fan angle (rad), in (0, pi).
+        n_points: rays per profile (>= 2).
+        min_range: near end of the measuring window (m, >= 0).
+        max_range: far end of the measuring window (m, > min_range).
+        sigma: standard deviation of the range noise, along the ray (m, >= 0).
+        dropout: probability that a ray returns nothing although it hits (0 <= p < 1).
+    """
+
+    fov: float = float(np.radians(34.1))
+    n_points: int = 636
+    min_range: float = 0.49
+    max_range: float = 0.66
+    sigma: float = 0.0002
+    dropout: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.fov < np.pi:
+            raise InvalidParameter(f"profiler fov = {self.fov!r} rad must be in (0, pi)")
+        if int(self.n_points) != self.n_points or self.n_points < 2:
+            raise InvalidParameter(f"profiler n_points = {self.n_points!r} must be an integer >= 2")
+        if not (np.isfinite(self.min_range) and self.min_range >= 0.0):
+            raise InvalidParameter(f"profiler min_range = {self.min_range!r} m must be >= 0")
+        if not (np.isfinite(self.max_range) and self.max_range > self.min_range):
+            raise InvalidParameter(f"profiler max_range = {self.max_range!r} m must be > min_range = {self.min_range}")
+        if not (np.isfinite(self.sigma) and self.sigma >= 0.0):
+            raise InvalidParameter(f"profiler sigma = {self.sigma!r} m must be >= 0")
+        if not 0.0 <= self.dropout < 1.0:
+            raise InvalidParameter(f"profiler dropout = {self.dropout!r} must be in [0, 1)")
+
+    @classmethod
+    def paper(cls, sigma: float = 0.0, dropout: float = 0.0) -> ProfilerSettings:
+        """Settings that reproduce the paper's scan counts (see :mod:`bushing_pin.scan.sweep`).
+
+        636 rays per profile (= 9540 points / 15 effective profiles), a 34.1 deg fan
+        that spans about 120 deg of the bushing's arc at 0.5 m clearance, and a
+        0.49-0.66 m measuring window (the equalising cap, nearer the scanner, falls
+        outside it). Noise-free by default, as the paper's ROS simulation.
+        """
+        return cls(sigma=sigma, dropout=dropout)
+
+    def ray_angles(self) -> np.ndarray:
+        """Fan angles ``(n_points,)`` (rad) about the optical axis, in the scanner x-z plane."""
+        return np.linspace(-0.5 * self.fov, 0.5 * self.fov, int(self.n_points))
+
+    def ray_directions(self) -> np.ndarray:
+        """Unit ray directions ``(n_points, 3)`` in the scanner frame."""
+        phi = self.ray_angles()
+        return np.column_stack([np.sin(phi), np.zeros_like(phi), np.cos(phi)])
+
+    def to_dict(self) -> dict[str, float | int]:
+        """JSON-ready dict (SI units)."""
+        return {"fov_rad": self.fov, "n_points": int(self.n_points), "min_range_m": self.min_range,
+                "max_range_m": self.max_range, "sigma_m": self.sigma, "dropout": self.dropout}
+
+
+@dataclass(frozen=True)
+class Profile:
+    """One profile (base frame).
+
+    Attributes:
+        points: ``(k, 3)`` measured points (m).
+        ray_index: ``(k,)`` index of the ray in the fan.
+        ranges: ``(k,)`` measured ranges (m).
+        true_ranges: ``(k,)`` exact ranges before noise (m).
+        directions: ``(k, 3)`` unit ray directions (base frame).
+        surface: ``(k,)`` :data:`SURFACE_CYLINDER` or :data:`SURFACE_CAP` (simulation truth).
+        cos_incidence: ``(k,)`` cosine of the angle between the ray and the surface normal.
+    """
+
+    points: np.ndarray
+    ray_index: np.ndarray
+    ranges: np.ndarray
+    true_ranges: np.ndarray
+    directions: np.ndarray
+    surface: np.ndarray
+    cos_incidence: np.ndarray
+
+
+def intersect_bushing(origin: np.ndarray, directions: np.ndarray, bushing: Bushing) -> tuple[np.ndarray, ...]:
+    """First intersection of rays with the bushing solid (cylinder body + cap sphere).
+
+    Args:
+        origin: ``(3,)`` common ray origin (m, base frame), outside the bushing.
+        directions: ``(n, 3)`` unit ray directions (base frame).
+        bushing: the bushing.
+
+    Returns:
+        ``(t, surface, normal)``: ranges ``(n,)`` (m, ``inf`` for a miss), surface
+        labels ``(n,)`` (-1 for a miss) and outward unit normals ``(n, 3)`` at the hits.
+    """
+    u = np.asarray(directions, dtype=float)
+    o = np.asarray(origin, dtype=float)
+    d = bushing.direction
+    y = o - bushing.point
+    yd = float(y @ d)
+    ud = u @ d
+    y_perp = y - yd * d
+    u_perp = u - ud[:, None] * d
+    a = np.einsum("ij,ij->i", u_perp, u_perp)
+    b = u_perp @ y_perp
+    c = float(y_perp @ y_perp) - bushing.radius**2
+    disc = b * b - a * c
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t_cyl = (-b - np.sqrt(disc)) / a
+        s_hit = yd + t_cyl * ud
+        ok_cyl = (disc >= 0) & (a > 1e-15) & (t_cyl > 0) & (s_hit >= bushing.s_tip) & (s_hit <= bushing.s_flange)
+    t_cyl = np.where(ok_cyl, t_cyl, np.inf)
+    m = o - bushing.tip
+    um = u @ m
+    disc_s = um * um - (float(m @ m) - bushing.cap_radius**2)
+    with np.errstate(invalid="ignore"):
+        t_sph = -um - np.sqrt(disc_s)
+    t_sph = np.where((disc_s >= 0) & (t_sph > 0), t_sph, np.inf)
+    t = np.minimum(t_cyl, t_sph)
+    surface = np.where(np.isinf(t), -1, np.where(t_cyl <= t_sph, SURFACE_CYLINDER, SURFACE_CAP))
+    hit = o + np.where(np.isfinite(t), t, 0.0)[:, None] * u
+    normal = np.zeros_like(u)
+    cyl = surface == SURFACE_CYLINDER
+    if cyl.any():
+        r = hit[cyl] - bushing.point
+        r = r - np.outer(r @ d, d)
+        normal[cyl] = r / np.linalg.norm(r, axis=1, keepdims=True)
+    cap = surface == SURFACE_CAP
+    if cap.any():
+        normal[cap] = (hit[cap] - bushing.tip) / bushing.cap_radius
+    return t, surface, normal
+
+
+def take_profile(
+    oMs_rotation: np.ndarray,
+    oMs_translation: np.ndarray,
+    bushing: Bushing,
+    settings: ProfilerSettings,
+    rng: np.random.Generator,
+) -> Profile:
+    """Simulate one profile from a scanner placement.
+
+    Args:
+        oMs_rotation: ``(3, 3)`` scanner rotation in the base frame.
+        oMs_translation: ``(3,)`` scanner origin in the base frame (m).
+        bushing: the scanned bushing.
+        settings: profiler parameters.
+        rng: random generator for noise and dropout.
+    """
+    dirs = settings.ray_directions() @ np.asarray(oMs_rotation, dtype=float).T
+    origin = np.asarray(oMs_translation, dtype=float)
+    t, surface, normal = intersect_bushing(origin, dirs, bushing)
+    keep = np.isfinite(t) & (t >= settings.min_range) & (t <= settings.max_range)
+    noise = rng.standard_normal(len(t)) * settings.sigma if settings.sigma > 0 else np.zeros(len(t))
+    if settings.dropout > 0:
+        keep &= rng.random(len(t)) >= settings.dropout
+    idx = np.flatnonzero(keep)
+    ranges = t[idx] + noise[idx]
+    pts = origin + ranges[:, None] * dirs[idx]
+    cos_inc = np.abs(np.einsum("ij,ij->i", dirs[idx], normal[idx]))
+    return Profile(points=pts, ray_index=idx, ranges=ranges, true_ranges=t[idx], directions=dirs[idx],
+                   surface=surface[idx], cos_incidence=cos_inc)
+
+
+def add_outliers(
+    points: np.ndarray,
+    directions: np.ndarray,
+    fraction: float,
+    rng: np.random.Generator,
+    min_offset: float = 0.005,
+    max_offset: float = 0.1,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Replace a fraction of the points by spurious returns (multipath, spray, dust).
+
+    A chosen point is moved along its ray by a random offset, uniform in
+    ``[min_offset, max_offset]`` (m) with a random sign.
+
+    Args:
+        points: ``(N, 3)`` points (m).
+        directions: ``(N, 3)`` unit ray directions.
+        fraction: fraction of points to corrupt, in [0, 1).
+        rng: random generator.
+        min_offset: smallest displacement (m).
+        max_offset: largest displacement (m).
+
+    Returns:
+        ``(points, is_outlier)``: a corrupted copy ``(N, 3)`` and the ``(N,)`` bool mask.
+    """
+    if not 0.0 <= fraction < 1.0:
+        raise InvalidParameter(f"outlier fraction = {fraction!r} must be in [0, 1)")
+    if not 0.0 <= min_offset <= max_offset:
+        raise InvalidParameter(f"outlier offsets must satisfy 0 <= min_offset <= max_offset, got {min_offset}, "
+                               f"{max_offset} m")
+    pts = np.array(points, dtype=float)
+    n = len(pts)
+    k = round(fraction * n)
+    mask = np.zeros(n, dtype=bool)
+    idx = rng.choice(n, size=k, replace=False)
+    mask[idx] = True
+    offset = rng.uniform(min_offset, max_offset, k) * rng.choice([-1.0, 1.0], k)
+    pts[idx] += offset[:, None] * np.asarray(directions, dtype=float)[idx]
+    return pts, mask

@@ -1,0 +1,267 @@
+"""The arm sweeps the profiler along the bushing (a boom-translation sweep).
+
+As in the paper (Sec. 6, Fig. 15-17), the arm is first coarse-positioned with
+the boom roughly parallel to the bushing and the scanner about 0.5 m from its
+surface; then only ``boom_translation`` (theta6) moves, so the scanner slides
+along the boom and takes one profile per station. Every profile is taken at
+the scanner placement Pinocchio computes for that configuration, so the cloud
+is in ``base_link``.
+
+A profile is *effective* when at least ``min_fraction`` of its rays return a
+range inside the measuring window; the others (scanner over the air in front of
+the tip, or over the equalising cap, which is nearer than the window) are
+*ineffective* and their points are discarded, as the paper's ROS node reports
+"39 scans, 15 effective, 9540 points".
+
+Paper reproduction (by construction, stated honestly): the station count (39),
+the spacing (48 mm) and the start (scanner at s = -2.59 m, 0.89 m in front of the
+tip) are chosen so that 24 stations fall in front of the body (air, or the cap
+whose profiles the measuring window cuts to partial ones) and 15 on it, with
+about +-8 mm of margin on the start;
+636 rays per profile with a fan that lies inside the bushing's silhouette give
+15 x 636 = 9540 points without dropout. The paper gives none of these settings.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from bushing_pin.errors import InvalidParameter, Unreachable
+from bushing_pin.model import TOOL_FRAME, Manipulator
+from bushing_pin.scan.profiler import ProfilerSettings, take_profile
+from bushing_pin.scene import Bushing
+
+SCANNER_FRAMES = ("lower_scanner", "upper_scanner")
+SWEEP_JOINT = "boom_translation"
+HOOK_JOINT = "hook_telescope"
+
+
+@dataclass(frozen=True)
+class ScanPlan:
+    """Where the arm scans (SI units; axial coordinates on the bushing axis from ``Bushing.point``).
+
+    Attributes:
+        n_profiles: number of stations (profiles).
+        spacing: boom travel between stations (m).
+        s_start: axial coordinate of the scanner at the first station (m).
+        clearance: scanner-to-surface distance along the bushing's ``up`` (m).
+        boom_start: ``boom_translation`` at the first station (m); the sweep increases it.
+        hook_telescope: ``hook_telescope`` held during the sweep (m).
+        misalignment: coarse-positioning yaw error of the boom about ``up`` (rad).
+        min_fraction: fraction of the fan that must return for an effective profile.
+        scanner: ``"lower_scanner"`` or ``"upper_scanner"``.
+    """
+
+    n_profiles: int = 39
+    spacing: float = 0.048
+    s_start: float = -2.59
+    clearance: float = 0.5
+    boom_start: float = 0.05
+    hook_telescope: float = 1.0
+    misalignment: float = 0.0
+    min_fraction: float = 0.9
+    scanner: str = "lower_scanner"
+
+    def __post_init__(self) -> None:
+        if int(self.n_profiles) != self.n_profiles or self.n_profiles < 1:
+            raise InvalidParameter(f"n_profiles = {self.n_profiles!r} must be an integer >= 1")
+        if not (np.isfinite(self.spacing) and self.spacing > 0):
+            raise InvalidParameter(f"spacing = {self.spacing!r} m must be > 0")
+        if not (np.isfinite(self.clearance) and self.clearance > 0):
+            raise InvalidParameter(f"clearance = {self.clearance!r} m must be > 0")
+        if not 0.0 < self.min_fraction <= 1.0:
+            raise InvalidParameter(f"min_fraction = {self.min_fraction!r} must be in (0, 1]")
+        if not abs(self.misalignment) < np.radians(30):
+            raise InvalidParameter(f"misalignment = {self.misalignment!r} rad must be below 30 deg")
+        if self.scanner not in SCANNER_FRAMES:
+            raise InvalidParameter(f"scanner must be one of {SCANNER_FRAMES}, got {self.scanner!r}")
+
+    @property
+    def travel(self) -> float:
+        """Boom travel of the whole sweep (m)."""
+        return self.spacing * (self.n_profiles - 1)
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready dict (SI units)."""
+        return {"n_profiles": int(self.n_profiles), "spacing_m": self.spacing, "s_start_m": self.s_start,
+                "clearance_m": self.clearance, "boom_start_m": self.boom_start,
+                "hook_telescope_m": self.hook_telescope, "misalignment_rad": self.misalignment,
+                "min_fraction": self.min_fraction, "scanner": self.scanner}
+
+
+@dataclass(frozen=True)
+class ScanResult:
+    """A sweep's point cloud (base frame, metres) and what produced it.
+
+    Attributes:
+        points: ``(N, 3)`` points of the effective profiles (m).
+        true_points: ``(N, 3)`` the same points without range noise (simulation truth, m).
+        profile: ``(N,)`` station index of each point.
+        ray_index: ``(N,)`` ray index in the fan.
+        directions: ``(N, 3)`` unit ray directions (base frame).
+        surface: ``(N,)`` surface label (0 cylinder, 1 cap; simulation truth).
+        q: ``(n, 7)`` configuration at each station.
+        poses: ``(n, 4, 4)`` scanner placement ``oMs`` at each station.
+        hits: ``(n,)`` returns per profile (all stations).
+        effective: ``(n,)`` bool, effective profiles.
+        settings: profiler settings.
+        plan: the scan plan.
+    """
+
+    points: np.ndarray
+    true_points: np.ndarray
+    profile: np.ndarray
+    ray_index: np.ndarray
+    directions: np.ndarray
+    surface: np.ndarray
+    q: np.ndarray
+    poses: np.ndarray
+    hits: np.ndarray
+    effective: np.ndarray
+    settings: ProfilerSettings
+    plan: ScanPlan = field(default_factory=ScanPlan)
+
+    @property
+    def n_profiles(self) -> int:
+        """Number of profiles taken."""
+        return len(self.hits)
+
+    @property
+    def n_effective(self) -> int:
+        """Number of effective profiles."""
+        return int(self.effective.sum())
+
+    def summary(self) -> dict[str, object]:
+        """JSON-ready counts and settings (no point arrays)."""
+        return {"profiles": self.n_profiles, "effective_profiles": self.n_effective,
+                "points": len(self.points), "hits_per_profile": self.hits.tolist(),
+                "settings": self.settings.to_dict(), "plan": self.plan.to_dict()}
+
+
+def _boom_rotation(direction: np.ndarray) -> np.ndarray:
+    """Rz(theta4) Rx(theta5) whose y axis is the unit ``direction`` (the arm's orientation family)."""
+    b = direction / np.linalg.norm(direction)
+    t5 = np.arcsin(np.clip(b[2], -1.0, 1.0))
+    t4 = np.arctan2(-b[0], b[1])
+    c4, s4, c5, s5 = np.cos(t4), np.sin(t4), np.cos(t5), np.sin(t5)
+    Rz = np.array([[c4, -s4, 0.0], [s4, c4, 0.0], [0.0, 0.0, 1.0]])
+    Rx = np.array([[1.0, 0.0, 0.0], [0.0, c5, -s5], [0.0, s5, c5]])
+    return Rz @ Rx
+
+
+def coarse_direction(bushing: Bushing, misalignment: float) -> np.ndarray:
+    """The boom direction after coarse positioning: the axis turned by ``misalignment`` (rad) about ``up``."""
+    d, up = bushing.direction, bushing.up
+    side = np.cross(up, d)
+    return np.cos(misalignment) * d + np.sin(misalignment) * side
+
+
+def _ik_solve():
+    """The analytic IK ``solve`` (imported lazily: the IK package builds on the model, not on scan)."""
+    try:
+        from bushing_pin.ik import solve
+    except ImportError:  # package __init__ not exporting it (yet)
+        from bushing_pin.ik.analytic import solve
+    return solve
+
+
+def scanning_configuration(arm: Manipulator, bushing: Bushing, plan: ScanPlan) -> np.ndarray:
+    """Configuration ``(7,)`` of the first station, from the analytic IK.
+
+    The boom points along :func:`coarse_direction`; the scanner origin sits
+    ``clearance + radius`` above the axis point at ``plan.s_start`` (along
+    ``up``); ``boom_translation`` and ``hook_telescope`` are fixed to the plan's
+    values and the IK gives the other joints.
+
+    Raises:
+        Unreachable: the IK finds no configuration within the joint limits.
+    """
+    solve = _ik_solve()
+
+    b = coarse_direction(bushing, plan.misalignment)
+    R = _boom_rotation(b)
+    q0 = np.zeros(arm.nq)
+    q0[arm.joint_index(HOOK_JOINT)] = plan.hook_telescope  # the upper scanner rides on the telescope
+    oMtool0 = arm.frame_placement(q0, TOOL_FRAME)
+    oMs0 = arm.frame_placement(q0, plan.scanner)
+    toolMs = oMtool0.actInv(oMs0)
+    p_scanner = bushing.at(plan.s_start) + (bushing.radius + plan.clearance) * bushing.up
+    p_tool = p_scanner - R @ toolMs.translation
+    sol = solve(arm, p_tool, b, fix={SWEEP_JOINT: plan.boom_start, HOOK_JOINT: plan.hook_telescope})
+    q = np.asarray(sol.q, dtype=float)
+    got = arm.frame_placement(q, plan.scanner).translation
+    if np.linalg.norm(got - p_scanner) > 1e-6:
+        raise Unreachable(f"the IK put the scanner {np.linalg.norm(got - p_scanner):.3g} m from its scanning "
+                          f"position {p_scanner.tolist()} m")
+    return q
+
+
+def sweep(
+    arm: Manipulator,
+    bushing: Bushing,
+    q_start: np.ndarray,
+    settings: ProfilerSettings,
+    plan: ScanPlan,
+    rng: np.random.Generator | int | None = 0,
+) -> ScanResult:
+    """Take ``plan.n_profiles`` profiles while ``boom_translation`` advances by ``plan.spacing``.
+
+    Args:
+        arm: the manipulator (Pinocchio model).
+        bushing: the scanned bushing (base frame).
+        q_start: ``(7,)`` configuration at the first station.
+        settings: profiler parameters.
+        plan: the scan plan (scanner frame, count, spacing, effectiveness threshold).
+        rng: generator or seed for noise and dropout.
+
+    Raises:
+        InvalidParameter: a station is outside the joint limits.
+    """
+    gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+    q0 = arm.check_configuration(np.asarray(q_start, dtype=float), within_limits=True)
+    j6 = arm.joint_index(SWEEP_JOINT)
+    Q = np.repeat(q0[None, :], plan.n_profiles, axis=0)
+    Q[:, j6] = q0[j6] + plan.spacing * np.arange(plan.n_profiles)
+    if Q[-1, j6] > arm.upper[j6] + 1e-12 or Q[0, j6] < arm.lower[j6] - 1e-12:
+        raise InvalidParameter(f"the sweep needs {SWEEP_JOINT} from {Q[0, j6]:.4f} to {Q[-1, j6]:.4f} m, outside "
+                               f"its limits [{arm.lower[j6]}, {arm.upper[j6]}] m")
+    poses = np.empty((plan.n_profiles, 4, 4))
+    chunks: list[tuple[int, object]] = []
+    hits = np.zeros(plan.n_profiles, dtype=int)
+    for k, q in enumerate(Q):
+        oMs = arm.frame_placement(q, plan.scanner)
+        poses[k] = oMs.homogeneous
+        prof = take_profile(oMs.rotation, oMs.translation, bushing, settings, gen)
+        hits[k] = len(prof.points)
+        chunks.append((k, prof))
+    effective = hits >= plan.min_fraction * settings.n_points
+    kept = [(k, p) for k, p in chunks if effective[k]]
+
+    def cat(attr: str, width: int | None) -> np.ndarray:
+        if not kept:
+            return np.zeros((0, width) if width else (0,))
+        return np.concatenate([getattr(p, attr) for _, p in kept])
+
+    profile = np.concatenate([np.full(len(p.points), k) for k, p in kept]) if kept else np.zeros(0, dtype=int)
+    true_points = (np.concatenate([p.points - (p.ranges - p.true_ranges)[:, None] * p.directions for _, p in kept])
+                   if kept else np.zeros((0, 3)))
+    return ScanResult(points=cat("points", 3), true_points=true_points, profile=profile,
+                      ray_index=cat("ray_index", None), directions=cat("directions", 3),
+                      surface=cat("surface", None), q=Q, poses=poses, hits=hits, effective=effective,
+                      settings=settings, plan=plan)
+
+
+def scan_bushing(
+    arm: Manipulator,
+    bushing: Bushing | None = None,
+    settings: ProfilerSettings | None = None,
+    plan: ScanPlan | None = None,
+    rng: np.random.Generator | int | None = 0,
+) -> ScanResult:
+    """Coarse-position with the analytic IK, then sweep (defaults: the paper's scan)."""
+    bushing = bushing or Bushing()
+    settings = settings or ProfilerSettings.paper()
+    plan = plan or ScanPlan()
+    return sweep(arm, bushing, scanning_configuration(arm, bushing, plan), settings, plan, rng)

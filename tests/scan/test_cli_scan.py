@@ -1,0 +1,63 @@
+"""``bushing-pin scan`` and ``bushing-pin fit`` end to end."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from bushing_pin.cli import main
+
+
+def test_scan_writes_cloud_fit_and_plot(tmp_path, capsys):
+    ply, csv, png, fj = tmp_path / "c.ply", tmp_path / "c.csv", tmp_path / "s.png", tmp_path / "f.json"
+    assert main(["scan", "--noise", "1mm", "--outliers", "0.03", "--out", str(ply), "--out", str(csv),
+                 "--plot", str(png), "--fit-json", str(fj), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["scan"]["points"] == 9540 and out["scan"]["effective_profiles"] == 15
+    assert out["scan"]["settings"]["sigma_m"] == pytest.approx(1e-3)
+    assert out["fit_errors"]["axis_angle_error_rad"] < np.radians(0.01)
+    assert out["hook_target"]["hook_error_m"] < 1e-3
+    assert json.loads(fj.read_text()) == out
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # fitting the written file reproduces the scan's fit
+    for path in (ply, csv):
+        assert main(["fit", str(path), "--json"]) == 0
+        refit = json.loads(capsys.readouterr().out)
+        assert refit["used_rays"] is True
+        np.testing.assert_allclose(refit["fit"]["direction"], out["fit"]["direction"], atol=1e-12)
+        assert refit["fit"]["radius_m"] == pytest.approx(out["fit"]["radius_m"], abs=1e-12)
+
+
+def test_human_output_and_table1(capsys):
+    assert main(["scan", "--profiles", "39"]) == 0
+    text = capsys.readouterr().out
+    assert "39 profiles, 15 effective, 9540 points" in text and "hook lands" in text and "deg" in text
+    assert main(["scan", "--table1"]) == 0
+    text = capsys.readouterr().out
+    assert "paper: ROS fitting" in text and "0.21053" in text
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["scan", "--noise", "0.2xx"], "--noise"),
+    (["scan", "--profiles", "80"], "boom_translation"),
+    (["scan", "--outliers", "2"], "--outliers"),
+    (["fit", "/nonexistent/cloud.ply"], "cannot read"),
+])
+def test_errors_are_one_line(argv, match, capsys):
+    if argv[1] == "--noise":  # argparse usage error: exit 2 via SystemExit
+        with pytest.raises(SystemExit) as exc:
+            main(argv)
+        assert exc.value.code == 2
+    else:
+        assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert match in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("cmd", ["scan", "fit"])
+def test_help_has_examples(cmd, capsys):
+    with pytest.raises(SystemExit):
+        main([cmd, "--help"])
+    assert "examples:" in capsys.readouterr().out
