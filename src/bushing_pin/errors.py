@@ -41,3 +41,22 @@ class ConvergenceError(BushingPinError, RuntimeError):
 
 class CollisionError(BushingPinError):
     """A planned motion that makes two bodies collide."""
+
+
+class JointLimitError(Unreachable):
+    """An IK target that needs one or more joints beyond their limits.
+
+    Attributes:
+        joints: names of the joints whose limits make the target unreachable.
+        excess: for each of ``joints``, how far beyond its limit it would have to go
+            (m or rad, >= 0), same order.
+    """
+
+    def __init__(self, message: str, joints: tuple[str, ...] = (), excess: tuple[float, ...] = ()) -> None:
+        super().__init__(message)
+        self.joints = tuple(joints)
+        self.excess = tuple(float(x) for x in excess)
+
+
+class ViewerError(BushingPinError, RuntimeError):
+    """The meshcat viewer server could not be started, did not answer, or is not on localhost."""

@@ -21,7 +21,12 @@ EPILOG = """examples:
   bushing-pin urdf --check
   bushing-pin urdf -o /tmp/arm.urdf --set h5=1.65 --set boom_translation.upper=2.4
   bushing-pin fk 0 0.5 0.2 0 0.3 1.0 0.2
+  bushing-pin ik --position 0.8789 1.4630 2.6679 --direction 0.1045 0.8781 0.4669 --fix hook_telescope=0.5
   bushing-pin info
+  bushing-pin scan --noise 0.2mm --out cloud.ply
+  bushing-pin calibrate simulate --poses 50 -o campaign.csv --held-out held_out.csv
+  bushing-pin load --ratio 2:1
+  bushing-pin demo --out report/
 """
 
 

@@ -14,6 +14,9 @@ from bushing_pin.model import TOOL_FRAME
 EXAMPLES = """examples:
   bushing-pin fk 0 0.5 0.2 0 0.3 1.0 0.2
   bushing-pin fk 0 0.5 0.2 0 0.3 1.0 0.2 --frame upper_hook --json
+
+The boom direction printed is the frame's y axis: for hook_tcp it is the
+--direction that `bushing-pin ik` takes (the inverse of this command).
 """
 
 
@@ -44,12 +47,14 @@ def run(args: argparse.Namespace) -> int:
             "position_m": oMf.translation.tolist(),
             "rotation": oMf.rotation.tolist(),
             "rpy_rad": rpy.tolist(),
+            "boom_direction": oMf.rotation[:, 1].tolist(),
             "joints_outside_limits": outside,
         }, indent=2))
         return 0
     print(f"{args.frame} in base_link:")
     print("  position  x {:10.2f} mm  y {:10.2f} mm  z {:10.2f} mm".format(*(oMf.translation * 1e3)))
     print("  rpy       roll {:9.4f} deg  pitch {:9.4f} deg  yaw {:9.4f} deg".format(*np.degrees(rpy)))
+    print("  boom dir  {:+.6f} {:+.6f} {:+.6f}  (y axis; `bushing-pin ik --direction`)".format(*oMf.rotation[:, 1]))
     print("  rotation  " + "\n            ".join(" ".join(f"{x:+.6f}" for x in row) for row in oMf.rotation))
     if outside:
         print(f"  warning: outside joint limits: {', '.join(outside)}")

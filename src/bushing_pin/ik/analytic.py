@@ -1,0 +1,361 @@
+"""Closed-form inverse kinematics (no iteration) with exact feasible intervals.
+
+Target: the hook position ``p`` (origin of ``hook_tcp`` in ``base_link``, m) and
+the boom direction ``b`` (the y axis of ``hook_tcp``; any non-zero vector, it is
+normalised), or an SE3 whose rotation must be of the form ``Rz Rx``.
+
+1. theta5 and theta4 from ``b = (-s4 c5, c4 c5, s5)``: branch 0 has
+   ``theta5 = atan2(bz, +sqrt(bx^2 + by^2))``, ``theta4 = atan2(-bx, by)``;
+   branch 1 has ``pi - theta5`` and ``theta4 + pi``. Both are kept when inside
+   the turntable and luffing limits (theta4 also with +-2 pi where the limits
+   allow it). With the boom vertical, theta4 is free: it is taken from ``fix``,
+   else ``near``, else the middle of its limits.
+2. The chassis joints are linear in the boom length ``L``:
+   ``(theta2, theta1, theta3) = r - L b`` with
+   ``r = p - (0, 0, H) - Rz(theta4) (-a7, -d5, 0)``. Each chassis limit, each
+   fixed joint and the boom range of theta6/theta7 bound ``L``; their
+   intersection is the exact feasible interval.
+3. ``L`` and the split theta6/theta7 are chosen by the policy
+   (:mod:`bushing_pin.ik.redundancy`).
+
+Default policy: ``"nearest"`` when ``near`` is given, else ``"middle"`` (the
+middle of the feasible ``L`` interval, then the middle of theta6's interval),
+i.e. the solution farthest from the limits that bind along the boom.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import numpy as np
+import pinocchio as pin
+
+from bushing_pin.errors import InvalidParameter, JointLimitError, Unreachable
+from bushing_pin.ik.geometry import (
+    ANGLE_TOLERANCE,
+    CHASSIS_OF_AXIS,
+    I_BOOM,
+    I_HOOK,
+    I_LUFF,
+    I_TURN,
+    LIMIT_TOLERANCE,
+    POSITION_TOLERANCE,
+    SINGULAR_COS,
+    ArmGeometry,
+    geometry_and_scratch,
+    geometry_of,
+)
+from bushing_pin.ik.messages import direction_error, gap_error
+from bushing_pin.ik.redundancy import posture_cost, resolve
+from bushing_pin.ik.solution import IkSolution, Interval, angle_between, rotation_angle
+from bushing_pin.ik.target import as_configuration, as_fix, as_position, as_weights, unit3, vec3
+from bushing_pin.model import Manipulator
+
+POLICIES = ("middle", "nearest")
+_TWO_PI = 2.0 * math.pi
+
+
+def _deg(x: float) -> str:
+    return f"{math.degrees(x):.4f} deg"
+
+
+def _policy(policy: str | None, near: np.ndarray | None) -> str:
+    if policy is None:
+        return "nearest" if near is not None else "middle"
+    if policy not in POLICIES:
+        raise InvalidParameter(f"policy must be one of {POLICIES}, got {policy!r}")
+    if policy == "nearest" and near is None:
+        raise InvalidParameter("policy 'nearest' needs near=(7,) configuration")
+    return policy
+
+
+def _excess(x: float, lo: float, hi: float) -> float:
+    return lo - x if x < lo else x - hi if x > hi else 0.0
+
+
+def angle_candidates(geo: ArmGeometry, b: np.ndarray, t4_free: float) -> list[tuple[int, float, float]]:
+    """Both branches ``(branch, theta4, theta5)`` of a unit direction, angles in (-pi, pi]."""
+    c = math.hypot(b[0], b[1])
+    t5 = math.atan2(b[2], c)
+    t4 = math.atan2(-b[0], b[1]) if c > SINGULAR_COS else t4_free
+    return [(0, t4, t5), (1, math.remainder(t4 + math.pi, _TWO_PI), math.remainder(math.pi - t5, _TWO_PI))]
+
+
+def _within(geo: ArmGeometry, branch: int, t4: float, t5: float, fix: dict[int, float]) -> list[tuple]:
+    """Admissible ``(branch, theta4, theta5)`` (theta4 +- 2 pi) within limits and fixes."""
+    lo5, up5 = geo.lo[I_LUFF], geo.up[I_LUFF]
+    if t5 < lo5 - LIMIT_TOLERANCE or t5 > up5 + LIMIT_TOLERANCE:
+        return []
+    if I_LUFF in fix:
+        if abs(t5 - fix[I_LUFF]) > ANGLE_TOLERANCE:
+            return []
+        t5 = fix[I_LUFF]
+    t5 = lo5 if t5 < lo5 else up5 if t5 > up5 else t5
+    lo4, up4 = geo.lo[I_TURN], geo.up[I_TURN]
+    out = []
+    for a in (t4, t4 - _TWO_PI, t4 + _TWO_PI):
+        if a < lo4 - LIMIT_TOLERANCE or a > up4 + LIMIT_TOLERANCE:
+            continue
+        if I_TURN in fix:
+            if abs(a - fix[I_TURN]) > ANGLE_TOLERANCE:
+                continue
+            a = fix[I_TURN]
+        out.append((branch, lo4 if a < lo4 else up4 if a > up4 else a, t5))
+    return out
+
+
+def boom_interval(geo: ArmGeometry, r: tuple[float, float, float], b: np.ndarray, fix: dict[int, float]):
+    """Feasible boom lengths on one branch.
+
+    Returns:
+        ``(lo, hi, lo_source, hi_source, failure)``: the bounds (m) and what sets them, each source
+        ``(kind, joint index or None, side)`` with kind ``"joint"``, ``"fixed"`` or ``"boom"``;
+        ``failure`` is a :class:`JointLimitError` when a chassis joint perpendicular to the boom is
+        out of range whatever ``L`` (else ``None``).
+    """
+    lw, up, names = geo.lo, geo.up, geo.names
+    lo, hi = -math.inf, math.inf
+    lo_src = hi_src = ("none", None, "")
+    for a, j in enumerate(CHASSIS_OF_AXIS):
+        beta, ra = float(b[a]), r[a]
+        if j in fix:
+            if beta == 0.0:
+                if abs(ra - fix[j]) > POSITION_TOLERANCE:
+                    return lo, hi, lo_src, hi_src, JointLimitError(
+                        f"target is out of reach: {names[j]} is fixed at {fix[j]:.6g} m but the target needs "
+                        f"{ra:.6g} m whatever the boom length (the boom is perpendicular to it)",
+                        (names[j],), (abs(ra - fix[j]),))
+                continue
+            bound_lo = bound_hi = (ra - fix[j]) / beta
+            src_lo = src_hi = ("fixed", j, "")
+        elif beta == 0.0:
+            ex = _excess(ra, lw[j], up[j])
+            if ex > LIMIT_TOLERANCE:
+                side = "lower" if ra < lw[j] else "upper"
+                return lo, hi, lo_src, hi_src, JointLimitError(
+                    f"target is out of reach: {names[j]} would have to be {ra:.6g} m, {ex:.6g} m beyond its {side} "
+                    "limit, whatever the boom length (the boom is perpendicular to it)", (names[j],), (ex,))
+            continue
+        elif beta > 0.0:  # LIMIT_TOLERANCE of slack in joint units (targets computed at a limit)
+            bound_lo, src_lo = (ra - up[j] - LIMIT_TOLERANCE) / beta, ("joint", j, "upper")
+            bound_hi, src_hi = (ra - lw[j] + LIMIT_TOLERANCE) / beta, ("joint", j, "lower")
+        else:
+            bound_lo, src_lo = (ra - lw[j] + LIMIT_TOLERANCE) / beta, ("joint", j, "lower")
+            bound_hi, src_hi = (ra - up[j] - LIMIT_TOLERANCE) / beta, ("joint", j, "upper")
+        if bound_lo > lo:
+            lo, lo_src = bound_lo, src_lo
+        if bound_hi < hi:
+            hi, hi_src = bound_hi, src_hi
+    t6 = fix.get(I_BOOM)
+    t7 = fix.get(I_HOOK)
+    b_lo = geo.k + (lw[I_BOOM] if t6 is None else t6) - (up[I_HOOK] if t7 is None else t7)
+    b_hi = geo.k + (up[I_BOOM] if t6 is None else t6) - (lw[I_HOOK] if t7 is None else t7)
+    if b_lo > lo:
+        lo, lo_src = b_lo, ("boom", None, "min")
+    if b_hi < hi:
+        hi, hi_src = b_hi, ("boom", None, "max")
+    return lo, hi, lo_src, hi_src, None
+
+
+def _fast_middle(geo: ArmGeometry, scratch, p: list[float], b: list[float]) -> IkSolution | None:
+    """The common case (no fixed joints, no ``near``, one candidate: branch 0) without the general machinery.
+
+    Returns None whenever anything is not plain (another candidate within the limits, a limit or an
+    empty interval): the general path then decides and explains.
+    """
+    lw, up = geo.lo, geo.up
+    bx, by, bz = b
+    c = math.hypot(bx, by)
+    if c <= SINGULAR_COS:
+        return None
+    t5 = math.atan2(bz, c)
+    t4 = math.atan2(-bx, by)
+    t5b = math.pi - t5
+    if not (lw[I_LUFF] <= t5 <= up[I_LUFF] and lw[I_TURN] <= t4 <= up[I_TURN]) \
+            or lw[I_LUFF] - LIMIT_TOLERANCE <= math.remainder(t5b, _TWO_PI) <= up[I_LUFF] + LIMIT_TOLERANCE \
+            or t4 - _TWO_PI >= lw[I_TURN] - LIMIT_TOLERANCE or t4 + _TWO_PI <= up[I_TURN] + LIMIT_TOLERANCE:
+        return None
+    c4, s4 = math.cos(t4), math.sin(t4)
+    r = (p[0] + geo.a7 * c4 - geo.d5 * s4, p[1] + geo.a7 * s4 + geo.d5 * c4, p[2] - geo.H)
+    lo, hi = geo.boom_range
+    for a, j in enumerate(CHASSIS_OF_AXIS):
+        beta = b[a]
+        if beta > 0.0:
+            x, y = (r[a] - up[j] - LIMIT_TOLERANCE) / beta, (r[a] - lw[j] + LIMIT_TOLERANCE) / beta
+        elif beta < 0.0:
+            x, y = (r[a] - lw[j] + LIMIT_TOLERANCE) / beta, (r[a] - up[j] - LIMIT_TOLERANCE) / beta
+        else:
+            return None
+        if x > lo:
+            lo = x
+        if y < hi:
+            hi = y
+    if lo > hi:
+        return None
+    L = 0.5 * (lo + hi)
+    D = L - geo.k
+    s_lo, s_hi = max(lw[I_BOOM], D + lw[I_HOOK]), min(up[I_BOOM], D + up[I_HOOK])
+    t6 = 0.5 * (s_lo + s_hi)
+    q = [r[1] - L * by, r[0] - L * bx, r[2] - L * bz, t4, t5, t6, t6 - D]
+    for j in (0, 1, 2, I_BOOM, I_HOOK):
+        x = q[j]
+        if x < lw[j]:
+            q[j] = lw[j]
+        elif x > up[j]:
+            q[j] = up[j]
+    qa = np.array(q)
+    oMf = scratch.placement(qa)
+    return IkSolution(
+        q=qa, position_error=math.dist(oMf.translation.tolist(), p),
+        direction_error=angle_between(oMf.rotation[:, 1].tolist(), b), branch=0, boom_length=geo.k + (q[5] - q[6]),
+        boom_interval=Interval(lo, hi), split_interval=Interval(s_lo, s_hi), policy="middle", fixed=(),
+        feasible_branches=(0,), rotation_error=None, joint_names=geo.names)
+
+
+def solve_target(arm: Manipulator, p: np.ndarray, b: np.ndarray, fix: dict[int, float], near: np.ndarray | None,
+                 weights: np.ndarray, policy: str, angles: tuple[float, float] | None = None,
+                 rotation: np.ndarray | None = None, use_fast_path: bool = True) -> IkSolution:
+    """Solve a validated target (``b`` unit); ``angles`` restricts to the branch with these theta4, theta5.
+
+    ``use_fast_path=False`` skips :func:`_fast_middle` (tests compare both paths).
+    """
+    geo, scratch = geometry_and_scratch(arm)
+    if use_fast_path and not fix and near is None and angles is None and policy == "middle":
+        sol = _fast_middle(geo, scratch, p, b)
+        if sol is not None:
+            return sol
+    lo_lim, up_lim = geo.lo, geo.up
+    t4_free = fix.get(I_TURN, near[I_TURN] if near is not None else 0.5 * (lo_lim[I_TURN] + up_lim[I_TURN]))
+    if angles is not None:
+        t4_free = angles[0]
+    raw = angle_candidates(geo, b, t4_free)
+    if angles is not None:
+        raw = [c for c in raw if abs(math.remainder(c[1] - angles[0], _TWO_PI)) < 1e-9
+               and abs(math.remainder(c[2] - angles[1], _TWO_PI)) < 1e-9] \
+            or [(0 if math.cos(angles[1]) >= 0.0 else 1, angles[0], angles[1])]
+    cands = [c for branch, t4, t5 in raw for c in _within(geo, branch, t4, t5, fix)]
+    if not cands:
+        raise direction_error(geo, b, raw, fix)
+    found, failures = [], []
+    for branch, t4, t5 in cands:
+        ox, oy, oz = geo.chassis_offset(math.cos(t4), math.sin(t4))
+        r = (p[0] - ox, p[1] - oy, p[2] - oz)
+        lo, hi, lo_src, hi_src, fail = boom_interval(geo, r, b, fix)
+        if fail is not None:
+            failures.append((math.inf, fail))
+            continue
+        if lo > hi + LIMIT_TOLERANCE:
+            failures.append((lo - hi, gap_error(geo, p, b, branch, lo, hi, lo_src, hi_src, fix)))
+            continue
+        choice = resolve(geo, r, b, lo, hi, fix, policy, near, weights)
+        q = [0.0, 0.0, 0.0, t4, t5, choice.theta6, choice.theta7]
+        for a, j in enumerate(CHASSIS_OF_AXIS):
+            q[j] = fix[j] if j in fix else r[a] - choice.L * b[a]
+        for j in (0, 1, 2, I_BOOM, I_HOOK):  # rounding at a limit
+            x = q[j]
+            if x < lo_lim[j]:
+                q[j] = lo_lim[j]
+            elif x > up_lim[j]:
+                q[j] = up_lim[j]
+        for j, v in fix.items():  # exactly the values asked for
+            q[j] = v
+        found.append((branch, q, choice, Interval(lo, max(lo, hi))))
+    if not found:
+        raise min(failures, key=lambda f: f[0])[1]
+    if policy == "nearest":
+        branch, q, choice, interval = min(found, key=lambda f: posture_cost(np.array(f[1]), near, weights))
+    else:
+        branch, q, choice, interval = found[0]
+    qa = np.array(q)
+    oMf = scratch.placement(qa)
+    Rf = oMf.rotation
+    rot_err = None if rotation is None else rotation_angle(Rf.T @ rotation)
+    branches = (found[0][0],) if len(found) == 1 else tuple(sorted({f[0] for f in found}))
+    return IkSolution(
+        q=qa, position_error=math.dist(oMf.translation.tolist(), p),
+        direction_error=angle_between(Rf[:, 1].tolist(), b), branch=branch,
+        boom_length=geo.k + (q[I_BOOM] - q[I_HOOK]), boom_interval=interval, split_interval=choice.split,
+        policy=policy, fixed=tuple(geo.names[i] for i in sorted(fix)) if fix else (),
+        feasible_branches=branches, rotation_error=rot_err, joint_names=geo.names)
+
+
+def solve(arm: Manipulator, position: object, direction: object, *, fix: Mapping[str, float] | None = None,
+          near: object = None, weights: object = None, policy: str | None = None) -> IkSolution:
+    """Closed-form IK for a hook position and a boom direction.
+
+    Args:
+        arm: the manipulator (dimensions and limits are read from its model).
+        position: ``(3,)`` origin of ``hook_tcp`` in ``base_link`` (m).
+        direction: ``(3,)`` boom direction (``hook_tcp``'s y axis), any non-zero length.
+        fix: ``{joint name: value}`` (m, rad) of joints to hold, e.g. ``{"hook_telescope": 0.5}``.
+        near: ``(7,)`` configuration to stay close to (m, rad); implies ``policy="nearest"``.
+        weights: ``(7,)`` non-negative weights of the distance to ``near`` (default ones).
+        policy: ``"middle"`` (default without ``near``) or ``"nearest"``.
+
+    Returns:
+        The solution with its feasible intervals and the FK residual.
+
+    Raises:
+        InvalidParameter: wrong shapes, NaN/inf, zero direction, unknown policy, fixed value out of limits.
+        UnknownName: a fixed joint that does not exist.
+        JointLimitError: the target is out of reach; the message and ``joints``/``excess`` say which
+            limits and by how much.
+    """
+    p = vec3(position, "position")
+    b = unit3(direction)
+    if fix:
+        geo = geometry_of(arm)
+        fixd = as_fix(fix, geo.names, geo.lower, geo.upper)
+    else:
+        fixd = {}
+    near_q = None if near is None else as_configuration(near, 7, "near")
+    w = as_weights(weights, 7)
+    return solve_target(arm, p, b, fixd, near_q, w, _policy(policy, near_q))
+
+
+def split_rotation(R: np.ndarray) -> tuple[float, float, float]:
+    """``(theta4, theta5, residual)`` of the rotation ``Rz(theta4) Rx(theta5)`` closest to ``R``'s columns.
+
+    theta4 comes from the x axis ``(c4, s4, 0)``, theta5 from the bottom row ``(0, s5, c5)``; the residual
+    is the angle of ``(Rz Rx)^T R`` (rad).
+    """
+    t4 = math.atan2(R[1, 0], R[0, 0])
+    t5 = math.atan2(R[2, 1], R[2, 2])
+    Rh = pin.utils.rotate("z", t4) @ pin.utils.rotate("x", t5)
+    return t4, t5, rotation_angle(Rh.T @ R)
+
+
+def solve_pose(arm: Manipulator, oMtool: pin.SE3, *, orientation_tolerance: float = 1e-9,
+               fix: Mapping[str, float] | None = None, near: object = None, weights: object = None,
+               policy: str | None = None) -> IkSolution:
+    """Closed-form IK for a full placement of ``hook_tcp``.
+
+    The rotation must be ``Rz(theta4) Rx(theta5)``: that fixes the branch. Other arguments as :func:`solve`.
+
+    Args:
+        oMtool: target placement of ``hook_tcp`` in ``base_link``.
+        orientation_tolerance: largest accepted angle between the rotation and ``Rz Rx`` (rad).
+
+    Raises:
+        Unreachable: the rotation is not of the form ``Rz Rx`` (the message gives the residual).
+        JointLimitError: as :func:`solve`.
+    """
+    if not isinstance(oMtool, pin.SE3):
+        raise InvalidParameter(f"oMtool must be a pinocchio.SE3, got {type(oMtool).__name__}")
+    R = np.array(oMtool.rotation)
+    if not np.all(np.isfinite(R)) or abs(np.linalg.det(R) - 1.0) > 1e-6:
+        raise InvalidParameter(f"oMtool.rotation is not a rotation matrix: {R.tolist()}")
+    t4, t5, residual = split_rotation(R)
+    if residual > orientation_tolerance:
+        raise Unreachable(
+            f"rotation is not of the form Rz(theta4) Rx(theta5): the nearest such rotation (theta4 = {_deg(t4)}, "
+            f"theta5 = {_deg(t5)}) is {_deg(residual)} away (tolerance {orientation_tolerance:.3g} rad); the hook "
+            "frame's x axis must stay horizontal")
+    geo = geometry_of(arm)
+    p = as_position(oMtool.translation, "oMtool.translation").tolist()
+    b = [-math.sin(t4) * math.cos(t5), math.cos(t4) * math.cos(t5), math.sin(t5)]
+    fixd = as_fix(fix, geo.names, geo.lower, geo.upper)
+    near_q = None if near is None else as_configuration(near, 7, "near")
+    w = as_weights(weights, 7)
+    return solve_target(arm, p, b, fixd, near_q, w, _policy(policy, near_q), angles=(t4, t5), rotation=R)

@@ -1,0 +1,234 @@
+"""Vectorised closed-form IK over N targets (NumPy, no Python loop per target).
+
+Same mathematics as :mod:`bushing_pin.ik.analytic` with the ``"middle"``
+policy: each target gets the first feasible candidate in the order branch 0
+(theta4, theta4 - 2 pi, theta4 + 2 pi), then branch 1; later candidates are
+evaluated only on the targets still unsolved. Work is done in chunks of
+:data:`CHUNK` targets so that the temporaries stay in cache.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from bushing_pin.errors import InvalidParameter
+from bushing_pin.ik.analytic import LIMIT_TOLERANCE, POSITION_TOLERANCE, SINGULAR_COS
+from bushing_pin.ik.geometry import CHASSIS_OF_AXIS, I_BOOM, I_HOOK, I_LUFF, I_TURN, geometry_of
+from bushing_pin.ik.target import MIN_DIRECTION_NORM, as_batch, as_fix
+from bushing_pin.model import TOOL_FRAME, Manipulator
+from bushing_pin.poe import ScrewModel
+
+CHUNK = 8192  #: targets per chunk
+#: Code of "the boom length" (theta6 and theta7 together) in :attr:`BatchIkSolution.failing`.
+BOOM = 7
+_TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True)
+class BatchIkSolution:
+    """Closed-form IK of N targets.
+
+    Attributes:
+        q: ``(N, 7)`` configurations (m, rad); NaN rows where unreachable.
+        reachable: ``(N,)`` bool.
+        branch: ``(N,)`` int, 0 or 1 (see :class:`~bushing_pin.ik.IkSolution`), -1 where unreachable.
+        boom_interval: ``(N, 2)`` feasible boom length ``[lower, upper]`` of the chosen branch (m); NaN
+            where unreachable.
+        failing: ``(N, 2)`` int, where unreachable the limits that bind: joint indices 0..6, or
+            :data:`BOOM` (7) for the boom length range of theta6/theta7 together; ``[3 or 4, -1]`` when the
+            boom direction needs the turntable/luffing beyond its limits; ``[-1, -1]`` where reachable.
+        position_error: ``(N,)`` ``|p_FK(q) - p|`` (m) from the POE model, if ``check=True`` (else None).
+        direction_error: ``(N,)`` angle between the FK and target boom directions (rad), if ``check=True``.
+        joint_names: joint names in configuration order.
+    """
+
+    q: np.ndarray
+    reachable: np.ndarray
+    branch: np.ndarray
+    boom_interval: np.ndarray
+    failing: np.ndarray
+    position_error: np.ndarray | None
+    direction_error: np.ndarray | None
+    joint_names: tuple[str, ...]
+
+    @property
+    def failing_joint(self) -> np.ndarray:
+        """``(N,)`` int: the first binding limit (joint index, 7 = boom length), -1 where reachable."""
+        return self.failing[:, 0]
+
+    def failing_names(self, i: int) -> tuple[str, ...]:
+        """Names of the limits that make target ``i`` unreachable (empty if reachable)."""
+        out = []
+        for code in self.failing[i]:
+            if code == BOOM:
+                out += [self.joint_names[I_BOOM], self.joint_names[I_HOOK]]
+            elif code >= 0:
+                out.append(self.joint_names[code])
+        return tuple(dict.fromkeys(out))
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready dictionary (SI; NaN rows become None)."""
+        q = [None if not ok else row.tolist() for row, ok in zip(self.q, self.reachable)]
+        return {"joint_names": list(self.joint_names), "q": q, "reachable": self.reachable.tolist(),
+                "branch": self.branch.tolist(), "failing": self.failing.tolist()}
+
+
+def solve_batch(arm: Manipulator, positions: object, directions: object, *, fix: Mapping[str, float] | None = None,
+                check: bool = False) -> BatchIkSolution:
+    """Closed-form IK of N targets with the ``"middle"`` policy.
+
+    Args:
+        arm: the manipulator.
+        positions: ``(N, 3)`` hook positions in ``base_link`` (m).
+        directions: ``(N, 3)`` boom directions (normalised here; a zero row raises).
+        fix: ``{joint name: value}`` held for every target (m, rad).
+        check: also compute the FK residual of every reachable row with the POE model.
+
+    Raises:
+        InvalidParameter: wrong shapes, NaN/inf, a zero direction, a bad fixed value.
+    """
+    geo = geometry_of(arm)
+    P = as_batch(positions, "positions")
+    B = as_batch(directions, "directions")
+    if P.shape != B.shape:
+        raise InvalidParameter(f"positions {P.shape} and directions {B.shape} must have the same shape (N, 3)")
+    norm = np.sqrt(np.einsum("ij,ij->i", B, B))
+    if np.any(norm < MIN_DIRECTION_NORM):
+        bad = int(np.argmax(norm < MIN_DIRECTION_NORM))
+        raise InvalidParameter(f"directions row {bad} {B[bad].tolist()} has norm {norm[bad]:.3g}; "
+                               "need a non-zero vector")
+    B = B / norm[:, None]
+    fixd = as_fix(fix, geo.names, geo.lower, geo.upper)
+    N = P.shape[0]
+    q = np.full((N, 7), np.nan)
+    branch = np.full(N, -1, dtype=np.int64)
+    interval = np.full((N, 2), np.nan)
+    failing = np.full((N, 2), -1, dtype=np.int64)
+    for start in range(0, N, CHUNK):
+        sl = slice(start, min(N, start + CHUNK))
+        _solve_chunk(geo, P[sl], B[sl], fixd, q[sl], branch[sl], interval[sl], failing[sl])
+    reachable = branch >= 0
+    pos_err = dir_err = None
+    if check:
+        pos_err, dir_err = _residuals(arm, q, P, B, reachable)
+    return BatchIkSolution(q=q, reachable=reachable, branch=branch, boom_interval=interval, failing=failing,
+                           position_error=pos_err, direction_error=dir_err, joint_names=geo.names)
+
+
+def _solve_chunk(geo, P, B, fix, q_out, branch_out, interval_out, failing_out) -> None:
+    lw, up, k = geo.lower, geo.upper, geo.k
+    bx, by, bz = B[:, 0], B[:, 1], B[:, 2]
+    c = np.hypot(bx, by)
+    t5_0 = np.arctan2(bz, c)
+    t4_free = fix.get(I_TURN, 0.5 * (lw[I_TURN] + up[I_TURN]))
+    t4_0 = np.where(c > SINGULAR_COS, np.arctan2(-bx, by), t4_free)
+    t6f, t7f = fix.get(I_BOOM), fix.get(I_HOOK)
+    boom_lo = k + (lw[I_BOOM] if t6f is None else t6f) - (up[I_HOOK] if t7f is None else t7f)
+    boom_hi = k + (up[I_BOOM] if t6f is None else t6f) - (lw[I_HOOK] if t7f is None else t7f)
+    todo = np.arange(P.shape[0])
+    gap_seen = np.zeros(P.shape[0], dtype=bool)
+    # direction failure codes from branch 0 (overwritten by an L-gap failure of a direction-feasible candidate)
+    ex5 = np.maximum(lw[I_LUFF] - t5_0, t5_0 - up[I_LUFF])
+    failing_out[:, 0] = np.where(ex5 > LIMIT_TOLERANCE, I_LUFF, I_TURN)
+    for br in (0, 1):
+        for turns in (0, -1, 1):
+            if todo.size == 0:
+                return
+            if br == 0:
+                t4 = t4_0[todo] + turns * _TWO_PI
+                t5 = t5_0[todo]
+            else:
+                t4 = np.remainder(t4_0[todo] + math.pi + math.pi, _TWO_PI) - math.pi + turns * _TWO_PI
+                t5 = np.remainder(math.pi - t5_0[todo] + math.pi, _TWO_PI) - math.pi
+            ok = ((t4 >= lw[I_TURN] - LIMIT_TOLERANCE) & (t4 <= up[I_TURN] + LIMIT_TOLERANCE)
+                  & (t5 >= lw[I_LUFF] - LIMIT_TOLERANCE) & (t5 <= up[I_LUFF] + LIMIT_TOLERANCE))
+            if I_TURN in fix:
+                ok &= np.abs(t4 - fix[I_TURN]) <= 1e-9
+                t4 = np.full_like(t4, fix[I_TURN])
+            if I_LUFF in fix:
+                ok &= np.abs(t5 - fix[I_LUFF]) <= 1e-9
+                t5 = np.full_like(t5, fix[I_LUFF])
+            if not ok.any():
+                continue
+            idx = todo[ok]
+            t4, t5 = t4[ok], t5[ok]
+            c4, s4 = np.cos(t4), np.sin(t4)
+            Pi, Bi = P[idx], B[idx]
+            r = (Pi[:, 0] + geo.a7 * c4 - geo.d5 * s4, Pi[:, 1] + geo.a7 * s4 + geo.d5 * c4, Pi[:, 2] - geo.H)
+            n = idx.size
+            lo = np.full(n, boom_lo)
+            hi = np.full(n, boom_hi)
+            lo_src = np.full(n, BOOM)
+            hi_src = np.full(n, BOOM)
+            good = np.ones(n, dtype=bool)
+            for a, j in enumerate(CHASSIS_OF_AXIS):
+                beta = Bi[:, a]
+                zero = beta == 0.0
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    if j in fix:
+                        Lf = (r[a] - fix[j]) / beta
+                        good &= ~zero | (np.abs(r[a] - fix[j]) <= POSITION_TOLERANCE)
+                        b_lo = np.where(zero, -np.inf, Lf)
+                        b_hi = np.where(zero, np.inf, Lf)
+                    else:
+                        Lu = (r[a] - (up[j] + LIMIT_TOLERANCE)) / beta
+                        Ll = (r[a] - (lw[j] - LIMIT_TOLERANCE)) / beta
+                        pos = beta > 0.0
+                        inside = (r[a] >= lw[j] - LIMIT_TOLERANCE) & (r[a] <= up[j] + LIMIT_TOLERANCE)
+                        b_lo = np.where(zero, np.where(inside, -np.inf, np.inf), np.where(pos, Lu, Ll))
+                        b_hi = np.where(zero, np.where(inside, np.inf, -np.inf), np.where(pos, Ll, Lu))
+                tighter = b_lo > lo
+                lo = np.where(tighter, b_lo, lo)
+                lo_src = np.where(tighter, j, lo_src)
+                tighter = b_hi < hi
+                hi = np.where(tighter, b_hi, hi)
+                hi_src = np.where(tighter, j, hi_src)
+            feas = good & (lo <= hi + LIMIT_TOLERANCE)
+            gap = idx[~feas]
+            fresh = ~gap_seen[gap]
+            failing_out[gap[fresh], 0] = lo_src[~feas][fresh]
+            failing_out[gap[fresh], 1] = hi_src[~feas][fresh]
+            gap_seen[gap] = True
+            if not feas.any():
+                continue
+            sel = idx[feas]
+            lo, hi = lo[feas], hi[feas]
+            L = 0.5 * (lo + hi)
+            D = L - k
+            if t6f is not None:
+                t6 = np.full(sel.size, t6f)
+            elif t7f is not None:
+                t6 = t7f + D
+            else:
+                t6 = 0.5 * (np.maximum(lw[I_BOOM], D + lw[I_HOOK]) + np.minimum(up[I_BOOM], D + up[I_HOOK]))
+            qs = np.empty((sel.size, 7))
+            Bs = Bi[feas]
+            for a, j in enumerate(CHASSIS_OF_AXIS):
+                qs[:, j] = fix[j] if j in fix else r[a][feas] - L * Bs[:, a]
+            qs[:, I_TURN] = t4[feas]
+            qs[:, I_LUFF] = t5[feas]
+            qs[:, I_BOOM] = t6
+            qs[:, I_HOOK] = t6 - D if t7f is None else t7f
+            q_out[sel] = np.clip(qs, lw, up)
+            branch_out[sel] = br
+            interval_out[sel, 0] = lo
+            interval_out[sel, 1] = np.maximum(lo, hi)
+            failing_out[sel] = -1
+            todo = np.setdiff1d(todo, sel, assume_unique=True)
+
+
+def _residuals(arm, q, P, B, reachable):
+    poe = ScrewModel.from_pinocchio(arm.model, TOOL_FRAME)
+    pos_err = np.full(q.shape[0], np.nan)
+    dir_err = np.full(q.shape[0], np.nan)
+    if reachable.any():
+        R, p = poe.fk_batch(q[reachable])
+        pos_err[reachable] = np.linalg.norm(p - P[reachable], axis=1)
+        by = R[:, :, 1]
+        cross = np.linalg.norm(np.cross(by, B[reachable]), axis=1)
+        dir_err[reachable] = np.arctan2(cross, np.einsum("ij,ij->i", by, B[reachable]))
+    return pos_err, dir_err

@@ -1,0 +1,168 @@
+"""The closed-form structure of the arm, read from the Pinocchio model once per arm.
+
+The analytic IK relies on the structure of the manipulator (ERRATA.md):
+
+* orientation ``R = Rz(theta4) Rx(theta5)``; boom direction
+  ``b = R[:, 1] = (-s4 c5, c4 c5, s5)``;
+* tool origin ``p = (theta2, theta1, H + theta3) + Rz(theta4) (-a7, -d5, 0) + L b``
+  with the boom length ``L = d6 - d7 + theta6 - theta7`` and ``H = h1 + h5``.
+
+:class:`ArmGeometry` holds the few numbers this needs (dimensions from
+:meth:`Manipulator.dimensions`, limits from the model), and checks the formula
+above against Pinocchio's FK at a few configurations when it is built, so that a
+model of another structure (e.g. a calibrated URDF with tilted axes) is rejected
+instead of being solved wrongly. :func:`geometry_of` caches it per arm.
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+import pinocchio as pin
+
+from bushing_pin.dimensions import JOINT_NAMES
+from bushing_pin.errors import InvalidParameter
+from bushing_pin.model import TOOL_FRAME, Manipulator
+
+#: Indices of the joints in ``q`` (chain order, :data:`~bushing_pin.dimensions.JOINT_NAMES`).
+I_LONG, I_HOR, I_LIFT, I_TURN, I_LUFF, I_BOOM, I_HOOK = range(7)
+#: Chassis joints in the order of the position components they move: x <- theta2, y <- theta1, z <- theta3.
+CHASSIS_OF_AXIS = (I_HOR, I_LONG, I_LIFT)
+
+#: Agreement needed between a fixed turntable/luffing value and the one the direction needs (rad).
+ANGLE_TOLERANCE = 1e-9
+#: Agreement needed between a fixed chassis joint and the target when the boom is perpendicular to it (m).
+POSITION_TOLERANCE = 1e-10
+#: Slack on joint limits and on the feasible L interval, for targets computed at a limit (m, rad).
+LIMIT_TOLERANCE = 1e-12
+#: Below this |cos theta5| the boom is vertical and theta4 does not change the direction.
+SINGULAR_COS = 1e-12
+#: Largest |FK(formula) - FK(Pinocchio)| accepted when the geometry is built (m).
+STRUCTURE_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True)
+class ArmGeometry:
+    """Constants of the closed form (metres, radians), read from one arm.
+
+    Attributes:
+        H: height of the luffing axis above the base frame at theta3 = 0, h1 + h5 (m).
+        d5: offset of the luffing axis behind the turntable axis (m).
+        a7: lateral offset of the hook boom (m).
+        k: boom length at theta6 = theta7 = 0, d6 - d7 (m).
+        lower: ``(7,)`` lower joint limits (m, rad).
+        upper: ``(7,)`` upper joint limits (m, rad).
+        names: joint names in configuration order.
+    """
+
+    H: float
+    d5: float
+    a7: float
+    k: float
+    lower: np.ndarray
+    upper: np.ndarray
+    names: tuple[str, ...]
+
+    @cached_property
+    def lo(self) -> tuple[float, ...]:
+        """Lower limits as Python floats (fast scalar arithmetic)."""
+        return tuple(float(x) for x in self.lower)
+
+    @cached_property
+    def up(self) -> tuple[float, ...]:
+        """Upper limits as Python floats."""
+        return tuple(float(x) for x in self.upper)
+
+    @cached_property
+    def boom_range(self) -> tuple[float, float]:
+        """Smallest and largest boom length ``L`` the two boom joints allow (m)."""
+        lo, up = self.lo, self.up
+        return (self.k + lo[I_BOOM] - up[I_HOOK], self.k + up[I_BOOM] - lo[I_HOOK])
+
+    def chassis_offset(self, c4: float, s4: float) -> tuple[float, float, float]:
+        """``(0, 0, H) + Rz(theta4) (-a7, -d5, 0)`` (m), base frame."""
+        return (-self.a7 * c4 + self.d5 * s4, -self.a7 * s4 - self.d5 * c4, self.H)
+
+    def fk(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Closed-form tool position and boom direction, ``(..., 7)`` -> ``((..., 3), (..., 3))``."""
+        q = np.asarray(q, dtype=float)
+        c4, s4 = np.cos(q[..., I_TURN]), np.sin(q[..., I_TURN])
+        c5, s5 = np.cos(q[..., I_LUFF]), np.sin(q[..., I_LUFF])
+        L = self.k + q[..., I_BOOM] - q[..., I_HOOK]
+        b = np.stack([-s4 * c5, c4 * c5, s5], axis=-1)
+        p = np.stack([q[..., I_HOR] - self.a7 * c4 + self.d5 * s4,
+                      q[..., I_LONG] - self.a7 * s4 - self.d5 * c4,
+                      q[..., I_LIFT] + self.H], axis=-1) + L[..., None] * b
+        return p, b
+
+
+class _Scratch:
+    """Pinocchio data and the tool frame id, private to the IK (does not touch ``arm.data``)."""
+
+    def __init__(self, arm: Manipulator) -> None:
+        self.model = arm.model
+        self.data = arm.model.createData()
+        self.fid = arm.frame_id(TOOL_FRAME)
+
+    def placement(self, q: np.ndarray) -> pin.SE3:
+        """``oMtool`` at ``q`` from Pinocchio."""
+        pin.forwardKinematics(self.model, self.data, q)
+        return pin.updateFramePlacement(self.model, self.data, self.fid)
+
+
+_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def geometry_of(arm: Manipulator) -> ArmGeometry:
+    """The (cached) closed-form constants of ``arm``.
+
+    Raises:
+        InvalidParameter: the model's joints are not the manipulator's chain
+            (names, order) or its FK does not follow the closed form to
+            :data:`STRUCTURE_TOLERANCE` (then use :mod:`bushing_pin.ik.numeric`).
+    """
+    entry = _CACHE.get(arm)
+    if entry is None:
+        entry = _build(arm)
+        _CACHE[arm] = entry
+    return entry[0]
+
+
+def scratch_of(arm: Manipulator) -> _Scratch:
+    """The IK's own Pinocchio data for ``arm`` (built with :func:`geometry_of`)."""
+    return geometry_and_scratch(arm)[1]
+
+
+def geometry_and_scratch(arm: Manipulator) -> tuple[ArmGeometry, _Scratch]:
+    """Both cached objects of ``arm`` in one look-up."""
+    entry = _CACHE.get(arm)
+    if entry is None:
+        geometry_of(arm)
+        entry = _CACHE[arm]
+    return entry
+
+
+def _build(arm: Manipulator) -> tuple[ArmGeometry, _Scratch]:
+    if arm.joint_names != JOINT_NAMES:
+        raise InvalidParameter(f"{arm.source}: the analytic IK needs the joints {list(JOINT_NAMES)} in this order, "
+                               f"got {list(arm.joint_names)}")
+    dims = arm.dimensions()
+    geo = ArmGeometry(H=dims.H, d5=dims.d5, a7=dims.a7, k=dims.d6 - dims.d7,
+                      lower=arm.lower, upper=arm.upper, names=arm.joint_names)
+    scratch = _Scratch(arm)
+    rng = np.random.default_rng(7)
+    for q in np.vstack([np.zeros(7), rng.uniform(-1.0, 1.0, (4, 7))]):
+        oMf = scratch.placement(q)
+        p, _ = geo.fk(q)
+        c4, s4, c5, s5 = math.cos(q[3]), math.sin(q[3]), math.cos(q[4]), math.sin(q[4])
+        R = np.array([[c4, -s4 * c5, s4 * s5], [s4, c4 * c5, -c4 * s5], [0.0, s5, c5]])
+        err = max(np.abs(oMf.translation - p).max(), np.abs(oMf.rotation - R).max())
+        if err > STRUCTURE_TOLERANCE:
+            raise InvalidParameter(
+                f"{arm.source}: the model does not follow the closed form p = (t2, t1, H + t3) + Rz(t4)(-a7, -d5, 0)"
+                f" + L b, R = Rz(t4) Rx(t5) (error {err:.3g} at q = {q.round(3).tolist()}); use the numeric IK")
+    return geo, scratch
