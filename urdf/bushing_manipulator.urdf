@@ -271,19 +271,20 @@
     <axis xyz="0 0 1"/>
     <limit effort="50000.0" lower="-2.967" upper="2.967" velocity="0.05"/>
   </joint>
-  <!-- Turntable 5 with the luffing boom chassis 6 (mast up to the luffing pivot). -->
+  <!-- Turntable 5 with the luffing boom chassis 6 (mast up to the luffing pivot). The slewing
+       ring radius 0.45 m lets the equalising cap clear it during the extraction (54 mm). -->
   <link name="turntable">
     <visual>
       <origin rpy="0 0 0" xyz="0 0 0.62"/>
       <geometry>
-        <cylinder length="0.12" radius="0.55"/>
+        <cylinder length="0.12" radius="0.45"/>
       </geometry>
       <material name="steel_dark"/>
     </visual>
     <collision>
       <origin rpy="0 0 0" xyz="0 0 0.62"/>
       <geometry>
-        <cylinder length="0.12" radius="0.55"/>
+        <cylinder length="0.12" radius="0.45"/>
       </geometry>
     </collision>
     <visual>

@@ -164,9 +164,10 @@
   <!-- Joint 4: rotating turntable 5, revolute z through (0, 0, h1). -->
   <xacro:arm_joint name="turntable" type="revolute" parent="lift_frame"
                    child="turntable" xyz="0 0 0" axis="0 0 1"/>
-  <!-- Turntable 5 with the luffing boom chassis 6 (mast up to the luffing pivot). -->
+  <!-- Turntable 5 with the luffing boom chassis 6 (mast up to the luffing pivot). The slewing
+       ring radius 0.45 m lets the equalising cap clear it during the extraction (54 mm). -->
   <link name="turntable">
-    <xacro:cylinder_body radius="0.55" length="0.12" xyz="0 0 0.62" material="steel_dark"/>
+    <xacro:cylinder_body radius="0.45" length="0.12" xyz="0 0 0.62" material="steel_dark"/>
     <xacro:box_body size_x="0.45" size_y="0.45" size_z="${h5 - 0.68 - 0.22}" mass="900"
                     xyz="0 ${-d5} ${(0.68 + h5 - 0.22) / 2}" material="chassis_yellow"/>
     <xacro:box_inertial size_x="0.6" size_y="${d5 + 0.6}" size_z="${h5 - 0.56}" mass="1500"

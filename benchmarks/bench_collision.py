@@ -1,0 +1,58 @@
+"""Collision checking of the replacement plan: certified (conservative advancement) vs dense brute force.
+
+Run from the repo root: ``.venv/bin/python -m benchmarks.bench_collision``. Uses the committed URDF.
+Prints ratios from one run; nothing is asserted.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from benchmarks._timing import best_of, table
+from bushing_pin.description import default_urdf_path
+from bushing_pin.model import Manipulator
+from bushing_pin.scene import load_scene
+from bushing_pin.workflow.collision import CollisionChecker
+from bushing_pin.workflow.pipeline import run_replacement
+
+
+def main() -> None:
+    urdf = default_urdf_path()
+    arm = Manipulator.from_urdf(urdf)
+    scene = load_scene()
+    run = run_replacement(arm, scene, check=False)
+    plan = run.plan
+    kf = plan.keyframes
+    checker = CollisionChecker(arm, scene, q_hook=kf.hook, q_release=kf.release, urdf=urdf)
+    n_samples = sum(len(s.t) for s in plan.segments)
+
+    def certified() -> None:
+        for s in plan.segments:
+            checker.check_segment(s.state, s.label, s.t, s.q, s.bushing)
+
+    # brute force: resample every segment so no link point moves more than 1 mm between samples
+    dense = []
+    for s in plan.segments:
+        if len(s.q) < 2:
+            continue
+        step = max(checker._delta(a, b, checker._levers(a)).max() for a, b in zip(s.q[:-1], s.q[1:]))
+        n = max(2, int(np.ceil(step / 1e-3)) * (len(s.q) - 1) + 1)
+        dense.append((s.bushing, np.linspace(0, len(s.q) - 1, n), s.q))
+
+    def brute() -> None:
+        for mode, grid, q in dense:
+            Q = np.stack([np.interp(grid, np.arange(len(q)), q[:, j]) for j in range(q.shape[1])], axis=1)
+            for qk in Q:
+                checker.distances(qk, mode)
+
+    n_dense = sum(len(g) for _, g, _ in dense)
+    one = best_of("distances at one configuration (all active pairs)",
+                  lambda: checker.distances(kf.hook, "carried"), 1, repeat=50)
+    cert = best_of(f"certified plan check ({n_samples} samples + bisections)", certified, n_samples, repeat=2)
+    bf = best_of(f"dense brute force, 1 mm point step ({n_dense} samples)", brute, n_samples, repeat=1)
+    print(f"plan: {plan.duration:.0f} s of motion, {len(plan.segments)} segments, {len(checker.pairs)} pairs")
+    print(table([one, cert, bf], reference=bf, unit="plan samples"))
+
+
+if __name__ == "__main__":
+    main()

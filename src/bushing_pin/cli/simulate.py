@@ -1,0 +1,103 @@
+"""``bushing-pin simulate``: scan, fit, plan and collision-check the five states; optional static HTML."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from bushing_pin.cli._common import add_urdf_option, load_manipulator
+from bushing_pin.errors import InvalidParameter
+from bushing_pin.io import atomic_write_text
+from bushing_pin.scene import load_scene
+from bushing_pin.workflow.pipeline import ReplacementRun, run_replacement
+from bushing_pin.workflow.states import WorkflowSettings
+
+EXAMPLES = """examples:
+  bushing-pin simulate                             # plan + collision check, table per state
+  bushing-pin simulate --html workflow.html        # also write the animated, self-contained page
+  bushing-pin simulate --json --hook-speed 0.01 --margin 0.02
+  bushing-pin simulate --scene my_hall.yaml --allow-collision --html refused.html
+"""
+
+
+def add_plan_options(p: argparse.ArgumentParser) -> None:
+    """Options shared by ``simulate``, ``view`` and ``demo``."""
+    add_urdf_option(p)
+    p.add_argument("--scene", type=Path, default=None,
+                   help="scene YAML (m, base frame; default: the packaged default_scene.yaml)")
+    p.add_argument("--hook-speed", type=float, default=WorkflowSettings.hook_speed,
+                   help="hook speed limit under load, m/s (default %(default)s)")
+    p.add_argument("--margin", type=float, default=0.005,
+                   help="required clearance between any two bodies, m (default %(default)s)")
+    p.add_argument("--noise", type=float, default=0.0005,
+                   help="profiler range noise (1 sigma), m (default %(default)s)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the scan noise (default %(default)s)")
+    p.add_argument("--frame-dt", type=float, default=1.0,
+                   help="plan time per animation frame, s (30 frames/s; default %(default)s)")
+    p.add_argument("--allow-collision", action="store_true",
+                   help="do not refuse a colliding plan: report the collision and still show/write it")
+
+
+def plan_from_args(args: argparse.Namespace, progress=None) -> tuple:
+    """(arm, scene, run) from the parsed options."""
+    if not args.frame_dt > 0:
+        raise InvalidParameter(f"--frame-dt = {args.frame_dt} must be > 0 s")
+    if not args.noise >= 0:
+        raise InvalidParameter(f"--noise = {args.noise} must be >= 0 m")
+    arm = load_manipulator(args)
+    scene = load_scene(args.scene)
+    settings = WorkflowSettings(hook_speed=args.hook_speed)
+    run = run_replacement(arm, scene, noise=args.noise, seed=args.seed, settings=settings, margin=args.margin,
+                          refuse=not args.allow_collision, progress=progress)
+    return arm, scene, run
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``simulate`` subcommand."""
+    p = sub.add_parser("simulate", help="plan and collision-check the replacement workflow; --html writes a page",
+                       description=__doc__, epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_plan_options(p)
+    p.add_argument("--html", type=Path, default=None, help="write the animated static page to this file")
+    p.add_argument("--json", action="store_true", help="print the plan summary as JSON (SI units)")
+    p.set_defaults(func=run)
+
+
+def table(run: ReplacementRun) -> str:
+    """Human summary: per state duration (s) and minimum clearance (mm) with the closest pair."""
+    plan = run.plan
+    lines = [f"scan: {run.scan_summary['effective_profiles']}/{run.scan_summary['profiles']} effective profiles, "
+             f"{run.scan_summary['points']} points; fitted axis {run.axis_error_deg:.4f} deg from the true one",
+             f"{'state':15s} {'time s':>8s} {'min clearance mm':>17s}  closest pair (segment)"]
+    for s in plan.states:
+        clear = f"{s.min_clearance * 1e3:17.1f}" if s.min_clearance is not None else f"{'-':>17s}"
+        pair = f"{s.pair[0]} / {s.pair[1]} ({s.label})" if s.pair else "not checked"
+        lines.append(f"{s.state:15s} {s.duration:8.1f} {clear}  {pair}")
+    lines.append(f"total {plan.duration:.1f} s; margin {plan.margin * 1e3:.1f} mm; largest certified point step "
+                 f"{plan.max_point_step * 1e3:.1f} mm; joint speed <= {plan.max_joint_speed_ratio:.3f} x limit; "
+                 f"loaded hook speed <= {plan.max_hook_speed_loaded * 1e3:.1f} mm/s")
+    lines.append(f"after the coarse positioning the nearest boom body is {plan.boom_clearance_at_scan * 1e3:.0f} mm "
+                 "from the porcelain (paper: about 0.5 m lateral distance)")
+    if plan.refused:
+        lines.append(f"REFUSED: {plan.refused}")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Plan, check, print, optionally write the page."""
+    arm, scene, result = plan_from_args(args)
+    if args.html is not None:
+        from bushing_pin.viz import static_page
+
+        atomic_write_text(args.html, static_page(arm, scene, result, frame_dt=args.frame_dt))
+    if args.json:
+        print(json.dumps(result.to_dict(), indent=2))
+    else:
+        print(table(result))
+        if args.html is not None:
+            print(f"wrote {args.html}")
+    if result.plan.refused:
+        print(f"bushing-pin simulate: the plan collides: {result.plan.refused}", file=sys.stderr)
+        return 1
+    return 0

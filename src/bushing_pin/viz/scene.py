@@ -1,0 +1,222 @@
+"""Building the meshcat scene: robot (URDF visuals and colours), hall, bushing, scan, animation.
+
+Tree layout (meshcat paths under ``/meshcat``):
+
+* ``robot/<link>/<geometry>``: the URDF's visual boxes and cylinders with their
+  URDF material colours (Pinocchio ``pin.VISUAL`` geometry, placed relative to
+  their joint); one transform per link is animated (``oMi``).
+* ``hall/<name>``: outlet device, wall slabs, tank, floor, trolley (from
+  :meth:`~bushing_pin.scene.hall.Scene.hall_shapes`, the same shapes the
+  collision checker uses).
+* ``bushing/<part>``: the bushing in its installed pose; the node's transform is
+  animated while the hooks carry it and after it is set on the trolley.
+* ``scan/points`` (the scanned point cloud) and ``scan/fit`` (the fitted cylinder).
+
+Cylinders: coal/URDF cylinders lie along their local z, three.js ones along y,
+hence the extra ``Rx(+90 deg)`` on every cylinder.
+"""
+
+from __future__ import annotations
+
+import meshcat
+import meshcat.geometry as g
+import numpy as np
+import pinocchio as pin
+from meshcat.animation import Animation
+
+from bushing_pin.errors import InvalidParameter
+from bushing_pin.model import Manipulator
+from bushing_pin.scene.bushing import Bushing
+from bushing_pin.scene.hall import Box, Cylinder, Scene, Shape, Sphere
+
+_RX90 = np.array([[1.0, 0, 0, 0], [0, 0, -1.0, 0], [0, 1.0, 0, 0], [0, 0, 0, 1.0]])
+#: Colour of the scan points and the fitted cylinder.
+SCAN_COLOR = (0.05, 0.85, 0.95)
+FIT_COLOR = (0.10, 0.95, 0.35, 0.18)
+
+
+def _hex(rgba: tuple[float, ...]) -> int:
+    r, gg, b = (round(255 * float(c)) for c in rgba[:3])
+    return (r << 16) | (gg << 8) | b
+
+
+def _material(rgba: tuple[float, ...]) -> g.MeshLambertMaterial:
+    opacity = float(rgba[3]) if len(rgba) > 3 else 1.0
+    return g.MeshLambertMaterial(color=_hex(rgba), opacity=opacity, transparent=opacity < 1.0)
+
+
+def _homogeneous(R: np.ndarray, p: np.ndarray) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = p
+    return T
+
+
+def shape_object(shape: Shape) -> tuple[g.Geometry, np.ndarray]:
+    """meshcat geometry and its ``(4, 4)`` placement (base frame) for a scene shape."""
+    if isinstance(shape, Box):
+        return g.Box(list(shape.size)), _homogeneous(np.array(shape.rotation), np.array(shape.center))
+    if isinstance(shape, Cylinder):
+        axis = np.asarray(shape.axis, dtype=float)
+        R = pin.Quaternion.FromTwoVectors(np.array([0.0, 1.0, 0.0]), axis / np.linalg.norm(axis)).matrix()
+        return g.Cylinder(shape.length, shape.radius), _homogeneous(R, np.array(shape.center))
+    if isinstance(shape, Sphere):
+        return g.Sphere(shape.radius), _homogeneous(np.eye(3), np.array(shape.center))
+    raise InvalidParameter(f"unknown shape {shape!r}")
+
+
+def _visual_object(geom: object) -> tuple[g.Geometry, np.ndarray]:
+    """meshcat geometry and the extra local transform for a coal visual geometry."""
+    import coal
+
+    if isinstance(geom, coal.Box):
+        return g.Box(list(2 * np.asarray(geom.halfSide))), np.eye(4)
+    if isinstance(geom, coal.Cylinder):
+        return g.Cylinder(2 * geom.halfLength, geom.radius), _RX90
+    if isinstance(geom, coal.Sphere):
+        return g.Sphere(geom.radius), np.eye(4)
+    raise InvalidParameter(f"the viewer draws boxes, cylinders and spheres only, not {type(geom).__name__}")
+
+
+class SceneBuilder:
+    """Draws the robot, the hall and the bushing into a meshcat visualizer and animates them.
+
+    Args:
+        vis: a ``meshcat.Visualizer`` (connected to a :class:`~bushing_pin.viz.server.MeshcatServer`).
+        arm: the manipulator.
+        scene: the hall and the bushing.
+        urdf: URDF with the visual geometry (default: the arm's source file).
+    """
+
+    def __init__(self, vis: meshcat.Visualizer, arm: Manipulator, scene: Scene, urdf: str | None = None) -> None:
+        self.vis, self.arm, self.scene = vis, arm, scene
+        from pathlib import Path
+
+        from bushing_pin.description import default_urdf_path
+
+        path = urdf or (arm.source if Path(arm.source).is_file() else str(default_urdf_path()))
+        self.visual = pin.buildGeomFromUrdf(arm.model, str(path), pin.VISUAL)
+        #: joint id -> URDF link name (the BODY frame carried by the joint); the universe is ``base_link``
+        self.links = {0: "base_link"}
+        for f in arm.model.frames:
+            if f.type == pin.FrameType.BODY and f.parentJoint not in self.links:
+                self.links[int(f.parentJoint)] = f.name
+
+    # ------------------------------------------------------------ drawing
+    def draw(self) -> None:
+        """Draw everything at the closed configuration; set a camera framing robot and bushing."""
+        v = self.vis
+        v.delete()
+        v["/Grid"].set_property("visible", False)
+        v["/Axes"].set_property("visible", False)
+        for obj in self.visual.geometryObjects:
+            geom, local = _visual_object(obj.geometry)
+            node = v["robot"][self.links[obj.parentJoint]][obj.name]
+            node.set_object(geom, _material(tuple(obj.meshColor)))
+            node.set_transform(obj.placement.homogeneous @ local)
+        ground_z = float(self.arm.frame_placement(self.arm.neutral(), "ground").translation[2]) \
+            if self.arm.model.existFrame("ground") else -0.85
+        for shape in self.scene.hall_shapes(ground_z):
+            geom, T = shape_object(shape)
+            color = shape.color if not shape.name.startswith("wall") else (*shape.color[:3], 0.55)
+            v["hall"][shape.name].set_object(geom, _material(color))
+            v["hall"][shape.name].set_transform(T)
+        for shape in self.scene.bushing_shapes():
+            geom, T = shape_object(shape)
+            v["bushing"][shape.name].set_object(geom, _material(shape.color))
+            v["bushing"][shape.name].set_transform(T)
+        self.set_configuration(self.arm.neutral())
+        self.set_camera()
+
+    def set_camera(self, target: tuple[float, float, float] = (1.9, 1.4, 1.0),
+                   offset: tuple[float, float, float] = (2.6, -7.4, 3.6)) -> None:
+        """Camera looking at ``target`` (base frame, m) from ``target + offset`` (m)."""
+        v = self.vis
+        v["/Cameras/default"].set_transform(_homogeneous(np.eye(3), np.array(target)))
+        # the camera's own position is in the y-up "rotated" frame of meshcat: (x, z, -y)
+        ox, oy, oz = offset
+        v["/Cameras/default/rotated/<object>"].set_property("position", [ox, oz, -oy])
+
+    def show_scan(self, points: np.ndarray | None = None, fitted: Bushing | None = None) -> None:
+        """Draw the scanned cloud ``(N, 3)`` (m, base frame) and the fitted cylinder."""
+        if points is not None and len(points):
+            pts = np.asarray(points, dtype=np.float32).T
+            col = np.tile(np.array(SCAN_COLOR, dtype=np.float32)[:, None], (1, pts.shape[1]))
+            self.vis["scan"]["points"].set_object(g.Points(g.PointsGeometry(pts, color=col),
+                                                           g.PointsMaterial(size=0.02)))
+        if fitted is not None:
+            shape = Cylinder("fit", tuple(fitted.at(0.5 * (fitted.s_tip + fitted.s_flange))),
+                             tuple(fitted.direction), fitted.radius * 1.04, fitted.length, FIT_COLOR)
+            geom, T = shape_object(shape)
+            self.vis["scan"]["fit"].set_object(geom, _material(FIT_COLOR))
+            self.vis["scan"]["fit"].set_transform(T)
+            axis = Cylinder("axis", shape.center, shape.axis, 0.015, fitted.length + 1.5, FIT_COLOR)
+            geom, T = shape_object(axis)
+            self.vis["scan"]["axis"].set_object(geom, _material((*FIT_COLOR[:3], 1.0)))
+            self.vis["scan"]["axis"].set_transform(T)
+
+    # ---------------------------------------------------------- transforms
+    def link_transforms(self, q: np.ndarray) -> dict[str, np.ndarray]:
+        """``(4, 4)`` placement ``oMi`` of every moving link at ``q``."""
+        pin.forwardKinematics(self.arm.model, self.arm.data, self.arm.check_configuration(q))
+        return {self.links[j]: self.arm.data.oMi[j].homogeneous for j in range(1, self.arm.model.njoints)}
+
+    def set_configuration(self, q: np.ndarray, bushing_pose: np.ndarray | None = None) -> None:
+        """Show the robot at ``q`` and the bushing at ``bushing_pose`` (4, 4) (default: installed)."""
+        for link, T in self.link_transforms(q).items():
+            self.vis["robot"][link].set_transform(T)
+        self.vis["bushing"].set_transform(np.eye(4) if bushing_pose is None else bushing_pose)
+
+    def animate(self, t: np.ndarray, q: np.ndarray, bushing_poses: np.ndarray, *, fps: int = 30,
+                speedup: float = 20.0, play: bool = True, repetitions: int = 1) -> int:
+        """Send the workflow as a meshcat animation.
+
+        Args:
+            t: ``(N,)`` uniformly spaced plan times (s).
+            q: ``(N, nq)`` configurations.
+            bushing_poses: ``(N, 4, 4)`` bushing placements relative to its installed pose.
+            fps: animation frame rate; each frame is one sample.
+            speedup: plan seconds per animation second (used to check the spacing).
+            play: start playing at once.
+            repetitions: how many times the browser plays it.
+
+        Returns:
+            Number of frames.
+        """
+        if len(t) != len(q) or len(q) != len(bushing_poses):
+            raise InvalidParameter(f"t, q and bushing_poses must have the same length, got {len(t)}, {len(q)}, "
+                                   f"{len(bushing_poses)}")
+        anim = Animation(default_framerate=fps)
+        for k, (qk, Tb) in enumerate(zip(q, bushing_poses)):
+            with anim.at_frame(self.vis, k) as frame:
+                for link, T in self.link_transforms(qk).items():
+                    frame["robot"][link].set_transform(T)
+                frame["bushing"].set_transform(Tb)
+        self.vis.set_animation(anim, play=play, repetitions=repetitions)
+        return len(q)
+
+
+def bushing_poses(arm: Manipulator, q: np.ndarray, modes: list[str], q_hook: np.ndarray,
+                  q_release: np.ndarray) -> np.ndarray:
+    """Bushing placement (relative to the installed pose) per sample: ``(N, 4, 4)``.
+
+    ``installed`` -> identity; ``carried`` -> rigid on the hook-telescope joint as at ``q_hook``;
+    ``trolley`` -> where it was at ``q_release``.
+    """
+    j7 = arm.model.njoints - 1
+
+    def oMj7(qk: np.ndarray) -> pin.SE3:
+        pin.forwardKinematics(arm.model, arm.data, np.asarray(qk, dtype=float))
+        return pin.SE3(arm.data.oMi[j7])
+
+    hook_inv = oMj7(q_hook).inverse()
+    on_trolley = (oMj7(q_release) * hook_inv).homogeneous
+    out = np.empty((len(q), 4, 4))
+    for k, (qk, mode) in enumerate(zip(q, modes)):
+        if mode == "carried":
+            out[k] = (oMj7(qk) * hook_inv).homogeneous
+        elif mode == "trolley":
+            out[k] = on_trolley
+        else:
+            out[k] = np.eye(4)
+    return out

@@ -1,0 +1,143 @@
+"""Lifecycle of a local meshcat server: start on localhost, stop for sure.
+
+meshcat's own ``Visualizer()`` starts its server as a detached subprocess
+(``start_new_session``) that is only killed by an ``atexit`` hook, which does
+not run on SIGTERM. :class:`MeshcatServer` starts the same server
+(``python -m meshcat.servers.zmqserver``, bound to 127.0.0.1) itself and stops
+it in ``__exit__`` (terminate, then kill after a timeout), and
+:func:`termination_signals` turns SIGTERM and SIGINT into a clean return of the
+waiting loop, so ``bushing-pin view`` never leaves a server behind.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from types import TracebackType
+
+from bushing_pin.errors import ViewerError
+
+_URL = re.compile(r"(zmq_url|web_url)=(\S+)")
+
+
+class MeshcatServer:
+    """A meshcat ZMQ/web server subprocess on localhost.
+
+    Attributes:
+        zmq_url: ``tcp://127.0.0.1:PORT`` the Python side sends commands to.
+        web_url: ``http://127.0.0.1:PORT/static/`` the browser opens.
+        pid: process id of the server.
+    """
+
+    def __init__(self, startup_timeout: float = 20.0) -> None:
+        self.startup_timeout = startup_timeout
+        self.proc: subprocess.Popen[bytes] | None = None
+        self.zmq_url = ""
+        self.web_url = ""
+
+    @property
+    def pid(self) -> int:
+        """Server process id (``-1`` when not running)."""
+        return self.proc.pid if self.proc is not None else -1
+
+    def start(self) -> MeshcatServer:
+        """Start the server and read its URLs.
+
+        Raises:
+            ViewerError: the server exits or prints no URLs within ``startup_timeout`` seconds.
+        """
+        args = [sys.executable, "-u", "-m", "meshcat.servers.zmqserver"]
+        self.proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                                     stdin=subprocess.DEVNULL, start_new_session=True)
+        urls: dict[str, str] = {}
+        timer = threading.Timer(self.startup_timeout, self._kill)
+        timer.start()
+        try:
+            assert self.proc.stdout is not None
+            for raw in self.proc.stdout:
+                m = _URL.search(raw.decode("utf-8", "replace"))
+                if m:
+                    urls[m.group(1)] = m.group(2)
+                if len(urls) == 2:
+                    break
+        finally:
+            timer.cancel()
+        if len(urls) != 2:
+            self.stop()
+            raise ViewerError(f"the meshcat server did not start within {self.startup_timeout} s")
+        self.zmq_url, self.web_url = urls["zmq_url"], urls["web_url"]
+        if "127.0.0.1" not in self.web_url:
+            self.stop()
+            raise ViewerError(f"the meshcat server is not on localhost: {self.web_url}")
+        # drain the rest of its output so a full pipe never blocks it
+        threading.Thread(target=self._drain, daemon=True).start()
+        return self
+
+    def _drain(self) -> None:
+        proc = self.proc
+        if proc is not None and proc.stdout is not None:
+            for _ in proc.stdout:
+                pass
+
+    def _kill(self) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.kill()
+
+    def stop(self, timeout: float = 5.0) -> None:
+        """Terminate the server (SIGTERM, then SIGKILL after ``timeout`` s) and reap it."""
+        proc = self.proc
+        if proc is None:
+            return
+        if proc.poll() is None:
+            try:
+                os.killpg(proc.pid, signal.SIGTERM)
+            except (ProcessLookupError, PermissionError):
+                proc.terminate()
+            try:
+                proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                try:
+                    os.killpg(proc.pid, signal.SIGKILL)
+                except (ProcessLookupError, PermissionError):
+                    proc.kill()
+                proc.wait(timeout)
+        if proc.stdout is not None:
+            proc.stdout.close()
+        self.proc = None
+
+    def __enter__(self) -> MeshcatServer:
+        return self.start()
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.stop()
+
+
+@contextmanager
+def termination_signals() -> Iterator[threading.Event]:
+    """An event set by SIGTERM or SIGINT (Ctrl-C) while the block runs; old handlers restored after.
+
+    Only usable from the main thread (``signal`` restriction); elsewhere the event is never set by signals.
+    """
+    stop = threading.Event()
+    if threading.current_thread() is not threading.main_thread():
+        yield stop
+        return
+    old = {s: signal.getsignal(s) for s in (signal.SIGTERM, signal.SIGINT)}
+
+    def handler(signum: int, _frame: object) -> None:
+        stop.set()
+
+    for s in old:
+        signal.signal(s, handler)
+    try:
+        yield stop
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)

@@ -1,0 +1,82 @@
+"""PNG figures of a replacement plan (matplotlib, Agg, written atomically)."""
+
+from __future__ import annotations
+
+import io
+import os
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from bushing_pin.io import atomic_write_bytes
+from bushing_pin.workflow.plan import ReplacementPlan
+from bushing_pin.workflow.states import STATES
+
+_STATE_COLORS = dict(zip(STATES[1:], ("#fde9c9", "#d6ecfa", "#fbd5d5", "#dcf5dc", "#ece3f7")))
+
+
+def _png(fig: plt.Figure) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def joints_png(plan: ReplacementPlan, joint_names: tuple[str, ...], kinds: tuple[str, ...]) -> bytes:
+    """Joint positions (m or deg) over the plan time with the five states shaded."""
+    t, q, states, _ = plan.timeline()
+    fig, axes = plt.subplots(2, 1, figsize=(11, 6.5), sharex=True)
+    for ax in axes:
+        start = 0
+        for k in range(1, len(states) + 1):
+            if k == len(states) or states[k] != states[start]:
+                ax.axvspan(t[start], t[k - 1], color=_STATE_COLORS.get(states[start], "#eeeeee"), lw=0)
+                if ax is axes[0]:
+                    ax.text(0.5 * (t[start] + t[k - 1]), 1.02, states[start], ha="center", va="bottom",
+                            fontsize=8, transform=ax.get_xaxis_transform())
+                start = k
+    for j, (name, kind) in enumerate(zip(joint_names, kinds)):
+        if kind == "prismatic":
+            axes[0].plot(t, q[:, j], label=name)
+        else:
+            axes[1].plot(t, np.degrees(q[:, j]), label=name)
+    axes[0].set_ylabel("prismatic joints (m)")
+    axes[1].set_ylabel("revolute joints (deg)")
+    axes[1].set_xlabel("time (s)")
+    for ax in axes:
+        ax.legend(loc="upper right", fontsize=7, ncol=3)
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"replacement workflow: {plan.duration:.0f} s", y=1.04)
+    return _png(fig)
+
+
+def clearance_png(plan: ReplacementPlan) -> bytes:
+    """Minimum clearance per state (mm) with the closest pair, and the margin."""
+    states = [s for s in plan.states if s.min_clearance is not None]
+    fig, ax = plt.subplots(figsize=(9, 3.8))
+    y = np.arange(len(states))
+    ax.barh(y, [s.min_clearance * 1e3 for s in states], color=[_STATE_COLORS[s.state] for s in states],
+            edgecolor="k")
+    ax.set_yticks(y, [s.state for s in states])
+    for k, s in enumerate(states):
+        ax.text(s.min_clearance * 1e3, k, f"  {s.min_clearance * 1e3:.1f} mm  {s.pair[0]} / {s.pair[1]}",
+                va="center", fontsize=7)
+    ax.axvline(plan.margin * 1e3, color="r", ls="--", label=f"margin {plan.margin * 1e3:.1f} mm")
+    ax.set_xlabel("minimum clearance along the state (mm)")
+    ax.invert_yaxis()
+    ax.legend(loc="lower right", fontsize=8)
+    ax.set_xlim(0, max([s.min_clearance * 1e3 for s in states] + [1.0]) * 2.2)
+    title = "collision check: certified clearance per state"
+    if plan.refused:
+        title += " (REFUSED)"
+    ax.set_title(title)
+    return _png(fig)
+
+
+def write_png(path: str | os.PathLike[str], data: bytes) -> Path:
+    """Atomic PNG write."""
+    return atomic_write_bytes(path, data)

@@ -1,0 +1,126 @@
+"""The viewer in headless Chromium: static page and live server, no request leaves localhost, robot and bushing drawn.
+
+Playwright drives Debian's chromium (``/usr/bin/chromium``); nothing is installed at run time. The tests
+skip, with the reason, only when chromium cannot be launched.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.browser
+
+CHROMIUM = "/usr/bin/chromium"
+ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
+        "--disable-background-networking", "--disable-component-update", "--disable-sync", "--no-first-run"]
+ALLOWED = ("file://", "http://127.0.0.1", "ws://127.0.0.1", "http://localhost", "ws://localhost", "data:", "blob:")
+VIEWPORT = {"width": 960, "height": 640}
+
+
+@pytest.fixture(scope="module")
+def browser():
+    sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
+    if not os.access(CHROMIUM, os.X_OK):
+        pytest.skip(f"{CHROMIUM} is not installed (.ci/run installs Debian's chromium)")
+    pw = sync_api.sync_playwright().start()
+    try:
+        b = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+    except Exception as exc:
+        pw.stop()
+        pytest.skip(f"chromium cannot be launched: {exc}")
+    yield b
+    b.close()
+    pw.stop()
+
+
+def _png(page) -> np.ndarray:
+    from PIL import Image
+
+    return np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB")).astype(int)
+
+
+def _set_visible(page, path: str, visible: bool) -> None:
+    page.evaluate("([p, v]) => viewer.handle_command({type: 'set_property', path: p, property: 'visible', "
+                  "value: v})", [f"/meshcat/{path}", visible])
+    page.wait_for_timeout(400)
+
+
+def _inspect(browser, url: str, shots: Path, name: str) -> dict:
+    """Open ``url``, check the network, compare the image with robot / bushing hidden."""
+    page = browser.new_page(viewport=VIEWPORT)
+    outside: list[str] = []
+
+    def route(r):
+        if r.request.url.startswith(ALLOWED):
+            r.continue_()
+        else:
+            outside.append(r.request.url)
+            r.abort()
+
+    page.route("**/*", route)
+    page.on("websocket", lambda ws: None if ws.url.startswith(ALLOWED) else outside.append(ws.url))
+    page.goto(url)
+    page.wait_for_function("typeof viewer !== 'undefined'", timeout=20000)
+    page.wait_for_timeout(2500)
+    # a fixed animation time (plan t = 30 s, stretching) where the boom does not hide the bushing
+    page.evaluate("viewer.animator.pause(); viewer.animator.seek(1.0)")
+    page.wait_for_timeout(300)
+    full = _png(page)
+    page.screenshot(path=str(shots / f"{name}_full.png"))
+    _set_visible(page, "robot", False)
+    no_robot = _png(page)
+    page.screenshot(path=str(shots / f"{name}_no_robot.png"))
+    _set_visible(page, "robot", True)
+    _set_visible(page, "bushing", False)
+    no_bushing = _png(page)
+    page.screenshot(path=str(shots / f"{name}_no_bushing.png"))
+    page.close()
+    return {"outside": outside, "full": full, "no_robot": no_robot, "no_bushing": no_bushing}
+
+
+def _check(res: dict) -> None:
+    assert res["outside"] == [], f"requests left localhost: {res['outside']}"
+    full = res["full"]
+    robot = np.abs(full - res["no_robot"]).max(axis=2) > 30
+    bushing = np.abs(full - res["no_bushing"]).max(axis=2) > 30
+    assert robot.sum() > 5000, f"hiding the robot changed only {robot.sum()} pixels"
+    assert bushing.sum() > 1000, f"hiding the bushing changed only {bushing.sum()} pixels"
+    r, g, b = (full[..., k] for k in range(3))
+    # robot pixels: the URDF's chassis yellow / boom orange / hook red dominate (red well above blue)
+    warm = (r > 140) & (r > b + 80)
+    assert warm[robot].mean() > 0.4, f"only {warm[robot].mean():.2f} of the robot pixels are yellow/orange/red"
+    # bushing pixels: porcelain brown (red > green > blue, dim), unlike every robot colour
+    brown = (r > b + 20) & (g > b) & (r < 200)
+    assert brown[bushing].mean() > 0.4, f"only {brown[bushing].mean():.2f} of the bushing pixels are brown"
+
+
+@pytest.fixture(scope="module")
+def shots(tmp_path_factory):
+    return tmp_path_factory.mktemp("screenshots")
+
+
+def test_static_page(browser, viz_arm, viz_scene, viz_run, tmp_path, shots):
+    from bushing_pin.viz import static_page
+
+    html = static_page(viz_arm, viz_scene, viz_run)
+    assert "http://" not in html.split("<script>")[0]  # nothing fetched by the page head
+    path = tmp_path / "workflow.html"
+    path.write_text(html, encoding="utf-8")
+    _check(_inspect(browser, path.as_uri(), shots, "static"))
+
+
+def test_live_server(browser, viz_arm, viz_scene, viz_run, shots):
+    from bushing_pin.viz import MeshcatServer, show_run
+    from bushing_pin.viz.player import connect
+
+    with MeshcatServer() as server:
+        vis = connect(server)
+        frames = show_run(vis, viz_arm, viz_scene, viz_run)
+        assert frames > 100
+        _check(_inspect(browser, server.web_url, shots, "live"))
+        vis.window.zmq_socket.close(linger=0)

@@ -1,0 +1,69 @@
+"""Server lifecycle: the meshcat server is on localhost and never outlives the viewer (SIGTERM, Ctrl-C)."""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+import urllib.request
+
+import pytest
+
+from bushing_pin.viz import MeshcatServer
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    try:  # a zombie is dead for our purpose
+        with open(f"/proc/{pid}/stat", encoding="ascii") as fh:
+            return fh.read().split(")")[-1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def test_server_start_stop():
+    with MeshcatServer() as server:
+        pid = server.pid
+        assert _alive(pid)
+        assert server.web_url.startswith("http://127.0.0.1:") and server.zmq_url.startswith("tcp://127.0.0.1:")
+        with urllib.request.urlopen(server.web_url, timeout=10) as resp:
+            assert b"MeshCat" in resp.read()
+    assert not _alive(pid)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_view_exits_cleanly_on_signal(sig):
+    proc = subprocess.Popen([sys.executable, "-m", "bushing_pin", "view", "--no-workflow"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        first = proc.stdout.readline()
+        m = re.search(r"meshcat server pid (\d+) at (\S+)", first)
+        assert m, first + proc.stderr.read()
+        server_pid = int(m.group(1))
+        assert "127.0.0.1" in m.group(2)
+        assert "Ctrl-C to stop" in proc.stdout.readline()
+        assert _alive(server_pid)
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, err
+    assert "viewer stopped" in out
+    deadline = time.monotonic() + 5
+    while _alive(server_pid) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not _alive(server_pid), "the meshcat server outlived the viewer"
+
+
+def test_view_duration_option_rejects_nonsense():
+    res = subprocess.run([sys.executable, "-m", "bushing_pin", "view", "--no-workflow", "--duration", "-1"],
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2 and "--duration" in res.stderr and "Traceback" not in res.stderr

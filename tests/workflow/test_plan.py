@@ -1,0 +1,111 @@
+"""The five states end to end: order, keyframes, straight extraction, limits, clearance, refusal."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bushing_pin.errors import CollisionError, InvalidParameter
+from bushing_pin.model import Manipulator
+from bushing_pin.workflow.pipeline import run_replacement
+from bushing_pin.workflow.states import STATES, TRANSITIONS, Workflow
+
+from .conftest import urdf_with_disk
+
+
+def test_state_order_and_closed_ends(replacement):
+    plan = replacement.plan
+    seen = []
+    for seg in plan.segments:
+        if not seen or seen[-1] != seg.state:
+            seen.append(seg.state)
+    assert tuple(seen) == STATES[1:]
+    np.testing.assert_array_equal(plan.segments[0].q[0], np.zeros(7))
+    np.testing.assert_allclose(plan.segments[-1].q[-1], np.zeros(7), atol=1e-12)
+    # continuity: every segment starts where the previous one ended
+    for a, b in zip(plan.segments, plan.segments[1:]):
+        np.testing.assert_allclose(b.q[0], a.q[-1], atol=1e-9)
+    assert plan.refused is None
+    assert all(s.min_clearance is not None and s.min_clearance >= plan.margin for s in plan.states)
+
+
+def test_limits_everywhere(replacement, clear_arm):
+    plan = replacement.plan
+    _, q, _, _ = plan.timeline()
+    assert np.all(q >= clear_arm.lower - 1e-9) and np.all(q <= clear_arm.upper + 1e-9)
+    assert plan.max_joint_speed_ratio <= 1 + 1e-9
+    assert plan.max_hook_speed_loaded <= max(plan.settings.carry_speed, plan.settings.hook_speed) * (1 + 1e-3)
+
+
+def test_hook_lands_on_the_fitted_target_and_extracts_along_the_axis(replacement, clear_arm, screw_model):
+    plan, fitted = replacement.plan, replacement.fitted
+    kf = plan.keyframes
+    _, p = screw_model.fk_batch(np.stack([kf.hook, kf.extracted]))
+    np.testing.assert_allclose(p[0], fitted.hook_target("lower"), atol=1e-6)
+    np.testing.assert_allclose(p[1], fitted.hook_target("lower", shift=-fitted.insertion_depth), atol=1e-6)
+    R = clear_arm.frame_placement(kf.hook).rotation
+    np.testing.assert_allclose(R[:, 1], fitted.direction, atol=1e-9)  # boom parallel to the fitted axis
+    upper = clear_arm.frame_placement(kf.hook, "upper_hook").translation
+    np.testing.assert_allclose(upper, fitted.hook_target("upper"), atol=1e-6)
+    ext = next(s for s in plan.segments if s.label.startswith("extract"))
+    _, pe = screw_model.fk_batch(ext.q)
+    d = pe - pe[0]
+    np.testing.assert_allclose(d - np.outer(d @ fitted.direction, fitted.direction), 0.0, atol=1e-6)
+    v = np.linalg.norm(np.diff(pe, axis=0), axis=1) / np.diff(ext.t)
+    assert v.max() <= plan.settings.hook_speed * (1 + 1e-3)
+    # the scan found the axis well: the true hook target is within a few mm
+    assert np.linalg.norm(p[0] - replacement.plan.fitted.hook_target("lower")) < 1e-6
+    assert replacement.axis_error_deg < 0.05
+
+
+def test_reinstallation_returns_along_the_recorded_line(replacement):
+    plan = replacement.plan
+    ext = next(s for s in plan.segments if s.label.startswith("extract"))
+    ins = next(s for s in plan.segments if s.label.startswith("insert"))
+    np.testing.assert_allclose(ins.q[-1], ext.q[0], atol=1e-7)
+    np.testing.assert_allclose(ins.q[0], ext.q[-1], atol=1e-7)
+
+
+def test_state_machine_guards(clear_arm, scene):
+    q = np.zeros(7)
+    wf = Workflow(clear_arm, scene, q, q)
+    assert wf.state == "closed"
+    wf.advance()
+    wf.advance()
+    assert wf.state == "scanning"
+    with pytest.raises(InvalidParameter, match="fitted bushing"):
+        wf.advance(None)
+    assert set(TRANSITIONS) == set(STATES)
+
+
+def test_colliding_geometry_is_refused(tmp_path, scene):
+    """A bigger turntable disk (0.60 m) hits the bushing cap while the bushing is pulled out."""
+    arm = Manipulator.from_urdf(urdf_with_disk(tmp_path, 0.60))
+    with pytest.raises(CollisionError) as err:
+        run_replacement(arm, scene)
+    msg = str(err.value)
+    assert "turntable_0" in msg and "carried_bushing_cap" in msg and "state disassembly" in msg
+    run = run_replacement(arm, scene, refuse=False)
+    assert run.plan.refused is not None and "turntable_0" in run.plan.refused
+    assert run.to_dict()["plan"]["refused"] == run.plan.refused
+
+
+def test_load_compensation_keeps_the_loaded_hook_on_the_recorded_line(replacement, clear_arm, scene, screw_model):
+    """With a load model the loaded hook (FK + deflection) starts at the seat and runs on the fitted axis."""
+    from bushing_pin.workflow.plan import plan_replacement
+
+    sag = lambda q: np.array([0.0, -0.0004, -0.0008 - 0.0004 * q[5]])  # noqa: E731  m, grows with the boom
+    kf = replacement.plan.keyframes
+    plan = plan_replacement(clear_arm, scene, replacement.fitted, kf.scan_start, kf.scan_end, deflection=sag,
+                            check=False)
+    fitted = replacement.fitted
+    for label in ("extract", "insert"):
+        seg = next(s for s in plan.segments if s.label.startswith(label))
+        _, p = screw_model.fk_batch(seg.q)
+        loaded = p + np.array([sag(q) for q in seg.q])
+        d = loaded - fitted.hook_target("lower")
+        np.testing.assert_allclose(d - np.outer(d @ fitted.direction, fitted.direction), 0.0, atol=1e-6)
+    ext = next(s for s in plan.segments if s.label.startswith("extract"))
+    _, p0 = screw_model.fk_batch(ext.q[:1])
+    np.testing.assert_allclose(p0[0] + sag(ext.q[0]), fitted.hook_target("lower"), atol=1e-6)
+    assert any(s.label.startswith("take the load") for s in plan.segments)
