@@ -41,9 +41,9 @@
     </inertial>
     <visual>
       <!-- longitudinal sliding groove rails -->
-      <origin rpy="0 0 0" xyz="0.375 0.25 -0.02"/>
+      <origin rpy="0 0 0" xyz="0.375 0.25 0.015"/>
       <geometry>
-        <box size="2.2 4.6 0.04"/>
+        <box size="2.2 4.6 0.03"/>
       </geometry>
       <material name="steel_dark"/>
     </visual>

@@ -109,8 +109,8 @@
     <xacro:box_inertial size_x="${chassis_x}" size_y="${chassis_y}" size_z="0.60" mass="9000"
                         xyz="${chassis_cx} ${chassis_cy} -0.30"/>
     <visual>  <!-- longitudinal sliding groove rails -->
-      <origin xyz="${chassis_cx} 0.25 -0.02" rpy="0 0 0"/>
-      <geometry><box size="2.2 4.6 0.04"/></geometry>
+      <origin xyz="${chassis_cx} 0.25 0.015" rpy="0 0 0"/>
+      <geometry><box size="2.2 4.6 0.03"/></geometry>
       <material name="steel_dark"/>
     </visual>
   </link>
