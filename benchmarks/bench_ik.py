@@ -1,15 +1,26 @@
 """Inverse kinematics: closed form (single, batched) vs numeric IK vs a Pinocchio-only DLS loop vs pink.
 
 Run from the repository root: ``.venv/bin/python -m benchmarks.bench_ik [--n-batch 200000]``.
-Targets come from random configurations within the joint limits (so they are reachable); every
-iterative solver starts from the middle of the joint limits. Prints two Markdown tables from ONE run:
-time per solve (speed-up relative to this package's numeric IK) and iteration counts.
+Targets come from random configurations within the joint limits (so they are reachable); the
+single-target closed form and the numeric IK solve the SAME first ``--n-single`` targets. The
+Pinocchio loops and pink start from the middle of the joint limits; the numeric IK starts (without
+``q0``) from the middle of the limits with the two revolute joints taken from a 27-point grid, the
+nearest in boom direction (its documented default start; the grid search is inside the timing).
+Prints two Markdown tables from ONE run: time per solve (speed-up relative to this package's
+numeric IK) and iteration counts.
 
-* closed form, single: :func:`bushing_pin.ik.solve` (validation, both branches, exact interval,
-  Pinocchio FK residual);
+Timing: the single-target rows (closed form, numeric IK) are timed per chunk of targets (about
+1-10 ms of work), best of ``--repeat`` runs per chunk, summed over the chunks: the same estimator for
+both, robust to the preemption of a busy machine (a 0.2 s block of numeric solves would otherwise
+nearly always include some, which would flatter the ratio). The other rows are best of a few runs.
+
+* closed form, single call: :func:`bushing_pin.ik.solve` (input validation, both branches, exact
+  interval, redundancy policy); the FK residual of the result is lazy (computed by Pinocchio on first
+  access), so it is timed separately in the row "+ residual" that reads ``position_error``;
 * closed form, batched: :func:`bushing_pin.ik.solve_batch` over ``--n-batch`` targets;
 * numeric IK: :class:`bushing_pin.ik.NumericIk` (LM on the 5-D task, box limits, null-space posture),
-  tolerance 1e-10 m / rad;
+  tolerance 1e-10 m / rad, called without input validation (:meth:`NumericIk.solve` takes validated
+  arrays; the closed form's row includes validation: the comparison favours the numeric IK);
 * Pinocchio-only DLS: the loop of Pinocchio's example ``inverse-kinematics.py`` (log6 error, Jlog6,
   ``DT = 1e-1``, ``damp = 1e-12``, ``eps = 1e-4``) on the full SE3 target, and the same loop with
   ``DT = 1`` (full steps) and ``eps = 1e-10``; neither knows the joint limits;
@@ -22,6 +33,8 @@ from __future__ import annotations
 
 import argparse
 import platform
+import time
+from collections.abc import Callable
 
 import numpy as np
 import pinocchio as pin
@@ -66,6 +79,21 @@ def _pink_solve(model, oMdes, q0, tol=1e-6, it_max=100):
     return conf.q, it_max, False
 
 
+def _chunked(name: str, fn: Callable[[int, int], object], n: int, chunk: int, repeat: int) -> Timing:
+    """Sum over chunks ``[s, e)`` of the best of ``repeat`` timed calls ``fn(s, e)`` (after one warm-up)."""
+    total = 0.0
+    for s in range(0, n, chunk):
+        e = min(n, s + chunk)
+        fn(s, e)
+        best = float("inf")
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            fn(s, e)
+            best = min(best, time.perf_counter() - t0)
+        total += best
+    return Timing(name, total, n)
+
+
 def _stats(name: str, its: list[int], ok: list[bool], qs: list[np.ndarray], arm: Manipulator) -> str:
     a = np.array(its)
     Q = np.array(qs)
@@ -78,8 +106,9 @@ def main() -> None:
     """Run the benchmark and print the tables."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--n-batch", type=int, default=200_000, help="targets in the batched solve")
-    parser.add_argument("--n-single", type=int, default=2000, help="targets for the single-call solvers")
-    parser.add_argument("--n-numeric", type=int, default=1000, help="targets for the numeric IK")
+    parser.add_argument("--n-single", type=int, default=1000,
+                        help="targets for the single-target closed form and the numeric IK (the same ones)")
+    parser.add_argument("--repeat", type=int, default=5, help="timed runs per chunk of the single-target rows")
     parser.add_argument("--n-peer", type=int, default=50, help="targets for the Pinocchio example loop and pink")
     parser.add_argument("--no-pink", action="store_true", help="skip pink")
     args = parser.parse_args()
@@ -94,18 +123,20 @@ def main() -> None:
     q_mid = 0.5 * (arm.lower + arm.upper)
 
     rows: list[Timing] = []
-    n1 = args.n_single
-    rows.append(best_of("closed form, single call (`solve`)",
-                        lambda: [solve(arm, P[i], B[i]) for i in range(n1)], n1, repeat=3))
+    n1, rep = args.n_single, args.repeat
+    rows.append(_chunked("closed form, single call (`solve`)",
+                         lambda s, e: [solve(arm, P[i], B[i]) for i in range(s, e)], n1, 250, rep))
+    rows.append(_chunked("closed form, single call + residual (`solve(...).position_error`, Pinocchio FK)",
+                         lambda s, e: [solve(arm, P[i], B[i]).position_error for i in range(s, e)], n1, 250, rep))
     nb = args.n_batch
     rows.append(best_of(f"closed form, batched (`solve_batch`, N = {nb:,})", lambda: solve_batch(arm, P[:nb], B[:nb]),
                         nb, repeat=3))
 
     numeric = NumericIk(arm)
-    nn = args.n_numeric
+    nn = n1
     res = [numeric.solve(P[i], B[i]) for i in range(nn)]
-    numeric_row = best_of("numeric IK (`NumericIk`, LM, 5-D task, limits)",
-                          lambda: [numeric.solve(P[i], B[i]) for i in range(nn)], nn, repeat=3)
+    numeric_row = _chunked("numeric IK (`NumericIk`, LM, 5-D task, limits)",
+                           lambda s, e: [numeric.solve(P[i], B[i]) for i in range(s, e)], nn, 25, rep)
     rows.append(numeric_row)
     iters = [_stats("numeric IK (this package), tol 1e-10", [r.iterations for r in res], [r.converged for r in res],
                     [r.q for r in res], arm)]

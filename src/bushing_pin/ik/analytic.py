@@ -21,6 +21,16 @@ normalised), or an SE3 whose rotation must be of the form ``Rz Rx``.
 Default policy: ``"nearest"`` when ``near`` is given, else ``"middle"`` (the
 middle of the feasible ``L`` interval, then the middle of theta6's interval),
 i.e. the solution farthest from the limits that bind along the boom.
+
+Speed: the default call (no ``fix``, ``near``, ``weights``) first tries a lean path,
+:func:`_fast_middle` (Python floats and ``math`` only, constants unpacked from
+:attr:`ArmGeometry.fast`, no Pinocchio call), which serves the plain case of one
+branch strictly inside the turntable/luffing limits with the boom oblique to the
+three chassis axes, and hands anything else to the general path (same results:
+the same arithmetic, checked in ``tests/ik/test_fast_path.py``). No path runs FK:
+the residual of :class:`IkSolution` is computed by Pinocchio when first read.
+About 4 us per call against about 9.5 us with an eager FK residual and a frozen
+dataclass built field by field (``benchmarks/bench_ik.py``).
 """
 
 from __future__ import annotations
@@ -48,12 +58,19 @@ from bushing_pin.ik.geometry import (
 )
 from bushing_pin.ik.messages import direction_error, gap_error
 from bushing_pin.ik.redundancy import posture_cost, resolve
-from bushing_pin.ik.solution import IkSolution, Interval, angle_between, rotation_angle
-from bushing_pin.ik.target import as_configuration, as_fix, as_position, as_weights, unit3, vec3
+from bushing_pin.ik.solution import IkSolution, Interval, rotation_angle
+from bushing_pin.ik.solution import new_interval as _new_interval
+from bushing_pin.ik.solution import new_solution as _new_solution
+from bushing_pin.ik.target import as_configuration, as_fix, as_position, as_weights, position_and_direction
 from bushing_pin.model import Manipulator
 
 POLICIES = ("middle", "nearest")
 _TWO_PI = 2.0 * math.pi
+_PI = math.pi
+_BRANCH0 = (0,)
+# module-level names of the hot path (a global look-up instead of an attribute look-up per call)
+_atan2, _hypot, _cos, _sin, _remainder = math.atan2, math.hypot, math.cos, math.sin, math.remainder
+_array = np.array
 
 
 def _deg(x: float) -> str:
@@ -162,55 +179,62 @@ def _fast_middle(geo: ArmGeometry, scratch, p: list[float], b: list[float]) -> I
     """The common case (no fixed joints, no ``near``, one candidate: branch 0) without the general machinery.
 
     Returns None whenever anything is not plain (another candidate within the limits, a limit or an
-    empty interval): the general path then decides and explains.
+    empty interval): the general path then decides and explains. Scalar ``math`` on Python floats
+    only (the constants come unpacked from :attr:`ArmGeometry.fast`), no FK (the residual is lazy,
+    :class:`IkSolution`); the arithmetic is that of the general path's ``"middle"`` policy.
     """
-    lw, up = geo.lo, geo.up
+    (a7, d5, H, k, lo5, up5, lo4, up4, lo5t, up5t, lo4t, up4t, lo, hi,
+     lo2, up2, lo1, up1, lo3, up3, lo6, up6, lo7, up7) = geo.fast
     bx, by, bz = b
-    c = math.hypot(bx, by)
-    if c <= SINGULAR_COS:
+    c = _hypot(bx, by)
+    if c <= SINGULAR_COS or bx == 0.0 or by == 0.0 or bz == 0.0:
         return None
-    t5 = math.atan2(bz, c)
-    t4 = math.atan2(-bx, by)
-    t5b = math.pi - t5
-    if not (lw[I_LUFF] <= t5 <= up[I_LUFF] and lw[I_TURN] <= t4 <= up[I_TURN]) \
-            or lw[I_LUFF] - LIMIT_TOLERANCE <= math.remainder(t5b, _TWO_PI) <= up[I_LUFF] + LIMIT_TOLERANCE \
-            or t4 - _TWO_PI >= lw[I_TURN] - LIMIT_TOLERANCE or t4 + _TWO_PI <= up[I_TURN] + LIMIT_TOLERANCE:
+    t5 = _atan2(bz, c)
+    t4 = _atan2(-bx, by)
+    if not (lo5 <= t5 <= up5 and lo4 <= t4 <= up4) or lo5t <= _remainder(_PI - t5, _TWO_PI) <= up5t \
+            or t4 - _TWO_PI >= lo4t or t4 + _TWO_PI <= up4t:
         return None
-    c4, s4 = math.cos(t4), math.sin(t4)
-    r = (p[0] + geo.a7 * c4 - geo.d5 * s4, p[1] + geo.a7 * s4 + geo.d5 * c4, p[2] - geo.H)
-    lo, hi = geo.boom_range
-    for a, j in enumerate(CHASSIS_OF_AXIS):
-        beta = b[a]
-        if beta > 0.0:
-            x, y = (r[a] - up[j] - LIMIT_TOLERANCE) / beta, (r[a] - lw[j] + LIMIT_TOLERANCE) / beta
-        elif beta < 0.0:
-            x, y = (r[a] - lw[j] + LIMIT_TOLERANCE) / beta, (r[a] - up[j] - LIMIT_TOLERANCE) / beta
-        else:
-            return None
-        if x > lo:
-            lo = x
-        if y < hi:
-            hi = y
+    c4, s4 = _cos(t4), _sin(t4)
+    r0, r1, r2 = p[0] + a7 * c4 - d5 * s4, p[1] + a7 * s4 + d5 * c4, p[2] - H
+    tol = LIMIT_TOLERANCE  # chassis axes x <- theta2, y <- theta1, z <- theta3, unrolled
+    if bx > 0.0:
+        x, y = (r0 - up2 - tol) / bx, (r0 - lo2 + tol) / bx
+    else:
+        x, y = (r0 - lo2 + tol) / bx, (r0 - up2 - tol) / bx
+    if x > lo:
+        lo = x
+    if y < hi:
+        hi = y
+    if by > 0.0:
+        x, y = (r1 - up1 - tol) / by, (r1 - lo1 + tol) / by
+    else:
+        x, y = (r1 - lo1 + tol) / by, (r1 - up1 - tol) / by
+    if x > lo:
+        lo = x
+    if y < hi:
+        hi = y
+    if bz > 0.0:
+        x, y = (r2 - up3 - tol) / bz, (r2 - lo3 + tol) / bz
+    else:
+        x, y = (r2 - lo3 + tol) / bz, (r2 - up3 - tol) / bz
+    if x > lo:
+        lo = x
+    if y < hi:
+        hi = y
     if lo > hi:
         return None
     L = 0.5 * (lo + hi)
-    D = L - geo.k
-    s_lo, s_hi = max(lw[I_BOOM], D + lw[I_HOOK]), min(up[I_BOOM], D + up[I_HOOK])
+    D = L - k
+    s_lo, s_hi = D + lo7, D + up7
+    s_lo = s_lo if s_lo > lo6 else lo6  # max(lo6, D + lo7), min(up6, D + up7) without the builtin calls
+    s_hi = s_hi if s_hi < up6 else up6
     t6 = 0.5 * (s_lo + s_hi)
-    q = [r[1] - L * by, r[0] - L * bx, r[2] - L * bz, t4, t5, t6, t6 - D]
-    for j in (0, 1, 2, I_BOOM, I_HOOK):
-        x = q[j]
-        if x < lw[j]:
-            q[j] = lw[j]
-        elif x > up[j]:
-            q[j] = up[j]
-    qa = np.array(q)
-    oMf = scratch.placement(qa)
-    return IkSolution(
-        q=qa, position_error=math.dist(oMf.translation.tolist(), p),
-        direction_error=angle_between(oMf.rotation[:, 1].tolist(), b), branch=0, boom_length=geo.k + (q[5] - q[6]),
-        boom_interval=Interval(lo, hi), split_interval=Interval(s_lo, s_hi), policy="middle", fixed=(),
-        feasible_branches=(0,), rotation_error=None, joint_names=geo.names)
+    q1, q2, q3, t7 = r1 - L * by, r0 - L * bx, r2 - L * bz, t6 - D
+    q = [lo1 if q1 < lo1 else up1 if q1 > up1 else q1, lo2 if q2 < lo2 else up2 if q2 > up2 else q2,
+         lo3 if q3 < lo3 else up3 if q3 > up3 else q3, t4, t5,
+         lo6 if t6 < lo6 else up6 if t6 > up6 else t6, lo7 if t7 < lo7 else up7 if t7 > up7 else t7]
+    return _new_solution(_array(q), 0, k + (q[5] - q[6]), _new_interval(lo, hi), _new_interval(s_lo, s_hi),
+                         "middle", (), _BRANCH0, geo.names, (tuple(q), p, b, None, scratch.placement))
 
 
 def solve_target(arm: Manipulator, p: np.ndarray, b: np.ndarray, fix: dict[int, float], near: np.ndarray | None,
@@ -267,17 +291,11 @@ def solve_target(arm: Manipulator, p: np.ndarray, b: np.ndarray, fix: dict[int, 
         branch, q, choice, interval = min(found, key=lambda f: posture_cost(np.array(f[1]), near, weights))
     else:
         branch, q, choice, interval = found[0]
-    qa = np.array(q)
-    oMf = scratch.placement(qa)
-    Rf = oMf.rotation
-    rot_err = None if rotation is None else rotation_angle(Rf.T @ rotation)
     branches = (found[0][0],) if len(found) == 1 else tuple(sorted({f[0] for f in found}))
-    return IkSolution(
-        q=qa, position_error=math.dist(oMf.translation.tolist(), p),
-        direction_error=angle_between(Rf[:, 1].tolist(), b), branch=branch,
-        boom_length=geo.k + (q[I_BOOM] - q[I_HOOK]), boom_interval=interval, split_interval=choice.split,
-        policy=policy, fixed=tuple(geo.names[i] for i in sorted(fix)) if fix else (),
-        feasible_branches=branches, rotation_error=rot_err, joint_names=geo.names)
+    return _new_solution(
+        np.array(q), branch, geo.k + (q[I_BOOM] - q[I_HOOK]), interval, choice.split, policy,
+        tuple(geo.names[i] for i in sorted(fix)) if fix else (), branches, geo.names,
+        (tuple(q), p, b, rotation, scratch.placement))
 
 
 def solve(arm: Manipulator, position: object, direction: object, *, fix: Mapping[str, float] | None = None,
@@ -302,8 +320,13 @@ def solve(arm: Manipulator, position: object, direction: object, *, fix: Mapping
         JointLimitError: the target is out of reach; the message and ``joints``/``excess`` say which
             limits and by how much.
     """
-    p = vec3(position, "position")
-    b = unit3(direction)
+    p, b = position_and_direction(position, direction)
+    plain = not fix and near is None and weights is None and (policy is None or policy == "middle")
+    if plain:  # the default: try the lean path first (same result, see solve_target)
+        geo, scratch = geometry_and_scratch(arm)
+        sol = _fast_middle(geo, scratch, p, b)
+        if sol is not None:
+            return sol
     if fix:
         geo = geometry_of(arm)
         fixd = as_fix(fix, geo.names, geo.lower, geo.upper)
@@ -311,7 +334,7 @@ def solve(arm: Manipulator, position: object, direction: object, *, fix: Mapping
         fixd = {}
     near_q = None if near is None else as_configuration(near, 7, "near")
     w = as_weights(weights, 7)
-    return solve_target(arm, p, b, fixd, near_q, w, _policy(policy, near_q))
+    return solve_target(arm, p, b, fixd, near_q, w, _policy(policy, near_q), use_fast_path=not plain)
 
 
 def split_rotation(R: np.ndarray) -> tuple[float, float, float]:

@@ -83,6 +83,21 @@ class ArmGeometry:
         lo, up = self.lo, self.up
         return (self.k + lo[I_BOOM] - up[I_HOOK], self.k + up[I_BOOM] - lo[I_HOOK])
 
+    @cached_property
+    def fast(self) -> tuple[float, ...]:
+        """The constants of the lean single-target path, as one flat tuple of Python floats (built once).
+
+        ``(a7, d5, H, k, lo5, up5, lo4, up4, lo5 - tol, up5 + tol, lo4 - tol, up4 + tol, boom_lo, boom_hi,
+        lo2, up2, lo1, up1, lo3, up3, lo6, up6, lo7, up7)`` with ``tol`` = :data:`LIMIT_TOLERANCE` and the
+        joint numbers of the paper (1-based, ``lo``/``up`` = lower/upper limit); unpacked in one step by
+        :func:`bushing_pin.ik.analytic._fast_middle` (no attribute or index look-up per call).
+        """
+        lo, up, tol = self.lo, self.up, LIMIT_TOLERANCE
+        return (self.a7, self.d5, self.H, self.k, lo[I_LUFF], up[I_LUFF], lo[I_TURN], up[I_TURN],
+                lo[I_LUFF] - tol, up[I_LUFF] + tol, lo[I_TURN] - tol, up[I_TURN] + tol, *self.boom_range,
+                lo[I_HOR], up[I_HOR], lo[I_LONG], up[I_LONG], lo[I_LIFT], up[I_LIFT],
+                lo[I_BOOM], up[I_BOOM], lo[I_HOOK], up[I_HOOK])
+
     def chassis_offset(self, c4: float, s4: float) -> tuple[float, float, float]:
         """``(0, 0, H) + Rz(theta4) (-a7, -d5, 0)`` (m), base frame."""
         return (-self.a7 * c4 + self.d5 * s4, -self.a7 * s4 - self.d5 * c4, self.H)
@@ -137,12 +152,28 @@ def scratch_of(arm: Manipulator) -> _Scratch:
     return geometry_and_scratch(arm)[1]
 
 
+#: ``(weak reference to the arm of the last look-up, its cache entry)``: the single-target solve is
+#: usually called many times on one arm; this skips the weak dictionary (cleared when that arm dies).
+_LAST: tuple = (lambda: None, None)
+
+
+def _forget(ref: weakref.ref) -> None:
+    global _LAST
+    if _LAST[0] is ref:
+        _LAST = (lambda: None, None)
+
+
 def geometry_and_scratch(arm: Manipulator) -> tuple[ArmGeometry, _Scratch]:
     """Both cached objects of ``arm`` in one look-up."""
+    global _LAST
+    last = _LAST  # one read: the pair stays consistent even if another thread replaces it
+    if last[0]() is arm:
+        return last[1]
     entry = _CACHE.get(arm)
     if entry is None:
         geometry_of(arm)
         entry = _CACHE[arm]
+    _LAST = (weakref.ref(arm, _forget), entry)
     return entry
 
 

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
+
+_new = object.__new__
+_array, _dist = np.array, math.dist
 
 
 @dataclass(frozen=True)
@@ -43,10 +46,13 @@ class Interval:
 class IkSolution:
     """One closed-form IK solution.
 
+    The FK residuals (``position_error``, ``direction_error``, ``rotation_error``) are computed with
+    Pinocchio's FK of ``q`` on first access and then cached: the solve itself runs no FK, so a caller
+    who only needs ``q`` does not pay for it (about 1.5 us). They are always those of the ``q`` returned
+    (a private copy is kept, so editing ``q`` in place afterwards does not change them).
+
     Attributes:
         q: ``(7,)`` configuration (m, rad) in chain order, within the joint limits.
-        position_error: ``|p_FK(q) - p_target|`` (m), FK from Pinocchio.
-        direction_error: angle between the boom direction of ``FK(q)`` and the target direction (rad).
         branch: 0 for ``theta5 = atan2(bz, +sqrt(bx^2 + by^2))`` (the boom ahead of the luffing
             axis, ``cos theta5 >= 0``), 1 for ``theta5' = pi - theta5`` with ``theta4' = theta4 + pi``.
         boom_length: ``L = d6 - d7 + theta6 - theta7`` of the solution (m).
@@ -56,14 +62,15 @@ class IkSolution:
         policy: the redundancy policy used (``"middle"`` or ``"nearest"``).
         fixed: names of the joints that were fixed by the caller.
         feasible_branches: every branch that has a solution within the limits.
-        rotation_error: for :func:`~bushing_pin.ik.solve_pose`, the angle between ``FK(q)`` and the
-            target rotation (rad); ``None`` when only the boom direction was asked for.
         joint_names: joint names in configuration order.
+        position_error: ``|p_FK(q) - p_target|`` (m), FK from Pinocchio (property, computed on first access).
+        direction_error: angle between the boom direction of ``FK(q)`` and the target direction (rad)
+            (property, as ``position_error``).
+        rotation_error: for :func:`~bushing_pin.ik.solve_pose`, the angle between ``FK(q)`` and the
+            target rotation (rad); ``None`` when only the boom direction was asked for (property).
     """
 
     q: np.ndarray
-    position_error: float
-    direction_error: float
     branch: int
     boom_length: float
     boom_interval: Interval
@@ -71,8 +78,46 @@ class IkSolution:
     policy: str
     fixed: tuple[str, ...]
     feasible_branches: tuple[int, ...]
-    rotation_error: float | None
     joint_names: tuple[str, ...]
+    #: ``(q as a tuple, target position (3 floats, m), unit target direction (3 floats), target rotation
+    #: (3, 3) or None, placement function q -> oMtool)``: what the lazy residuals need.
+    residual_input: tuple = field(repr=False, compare=False)
+
+    def _residuals(self) -> tuple[float, float, float | None]:
+        """``(position, direction, rotation)`` errors, computed once (stored in the instance ``__dict__``)."""
+        d = self.__dict__
+        res = d.get("_residual_cache")
+        if res is None:
+            q, p, b, rotation, placement = self.residual_input
+            oMf = placement(_array(q))
+            Rf = oMf.rotation
+            res = d["_residual_cache"] = (
+                _dist(oMf.translation.tolist(), p), angle_between(Rf[:, 1].tolist(), b),
+                None if rotation is None else rotation_angle(Rf.T @ rotation))
+        return res
+
+    def __getstate__(self) -> dict[str, object]:
+        """Pickle/copy state: the residuals are computed first, the FK function (Pinocchio data) is dropped."""
+        state = dict(self.__dict__)
+        state["_residual_cache"] = self._residuals()
+        q, p, b, rotation, _ = self.residual_input
+        state["residual_input"] = (q, p, b, rotation, None)
+        return state
+
+    @property
+    def position_error(self) -> float:
+        """``|p_FK(q) - p_target|`` (m), Pinocchio FK (computed once, on first access)."""
+        return self._residuals()[0]
+
+    @property
+    def direction_error(self) -> float:
+        """Angle between the boom direction of ``FK(q)`` and the target direction (rad)."""
+        return self._residuals()[1]
+
+    @property
+    def rotation_error(self) -> float | None:
+        """Angle between ``FK(q)`` and the target rotation (rad), or None without a rotation target."""
+        return self._residuals()[2]
 
     @property
     def by_name(self) -> dict[str, float]:
@@ -94,6 +139,40 @@ class IkSolution:
             "policy": self.policy,
             "fixed": list(self.fixed),
         }
+
+
+
+
+def new_interval(lower: float, upper: float) -> Interval:
+    """``Interval(lower, upper)`` without the per-field cost of a frozen dataclass's ``__init__``.
+
+    Same object (fields in the instance ``__dict__``; ``Interval.__init__`` does nothing else), about
+    half the time; for the hot path of the single-target solve.
+    """
+    obj = _new(Interval)
+    d = obj.__dict__
+    d["lower"] = lower
+    d["upper"] = upper
+    return obj
+
+
+def new_solution(q: np.ndarray, branch: int, boom_length: float, boom_interval: Interval, split_interval: Interval,
+                 policy: str, fixed: tuple[str, ...], feasible_branches: tuple[int, ...], joint_names: tuple[str, ...],
+                 residual_input: tuple) -> IkSolution:
+    """``IkSolution(...)`` (same arguments, positional) without the frozen dataclass's per-field cost."""
+    obj = _new(IkSolution)
+    d = obj.__dict__
+    d["q"] = q
+    d["branch"] = branch
+    d["boom_length"] = boom_length
+    d["boom_interval"] = boom_interval
+    d["split_interval"] = split_interval
+    d["policy"] = policy
+    d["fixed"] = fixed
+    d["feasible_branches"] = feasible_branches
+    d["joint_names"] = joint_names
+    d["residual_input"] = residual_input
+    return obj
 
 
 def angle_between(u, v) -> float:

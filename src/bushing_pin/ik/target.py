@@ -19,27 +19,53 @@ from bushing_pin.errors import InvalidParameter, UnknownName
 MIN_DIRECTION_NORM = 1e-9
 
 
+_F64 = np.dtype(np.float64)
+_isfinite, _sqrt = math.isfinite, math.sqrt
+
+
 def vec3(value: object, name: str) -> list[float]:
     """Three finite Python floats from a ``(3,)`` array or sequence (fast path of :func:`as_position`)."""
-    if type(value) is np.ndarray and value.shape == (3,) and value.dtype == np.float64:
+    if type(value) is np.ndarray and value.dtype is _F64 and value.shape == (3,):
         out = value.tolist()
     elif isinstance(value, (list, tuple)) and len(value) == 3 and all(type(x) in (float, int) for x in value):
         out = [float(x) for x in value]
     else:
         return as_position(value, name).tolist()
-    if not (math.isfinite(out[0]) and math.isfinite(out[1]) and math.isfinite(out[2])):
+    if not (_isfinite(out[0]) and _isfinite(out[1]) and _isfinite(out[2])):
         raise InvalidParameter(f"{name} has NaN or inf: {out}")
     return out
 
 
 def unit3(value: object, name: str = "direction") -> list[float]:
     """The unit boom direction as three Python floats; rejects zero, NaN/inf and wrong shapes."""
-    x, y, z = vec3(value, name)
-    norm = math.sqrt(x * x + y * y + z * z)
+    if type(value) is np.ndarray and value.dtype is _F64 and value.shape == (3,):  # inline of vec3's fast case
+        x, y, z = value.tolist()
+        if not (_isfinite(x) and _isfinite(y) and _isfinite(z)):
+            raise InvalidParameter(f"{name} has NaN or inf: {[x, y, z]}")
+    else:
+        x, y, z = vec3(value, name)
+    norm = _sqrt(x * x + y * y + z * z)
     if norm < MIN_DIRECTION_NORM:
         raise InvalidParameter(f"{name} {[x, y, z]} has norm {norm:.3g}; need a non-zero vector "
                                f"(norm >= {MIN_DIRECTION_NORM:g})")
     return [x / norm, y / norm, z / norm]
+
+
+def position_and_direction(position: object, direction: object) -> tuple[list[float], list[float]]:
+    """``(vec3(position, "position"), unit3(direction))`` in one call: same checks, same errors.
+
+    Fast case: two float64 ``(3,)`` arrays whose sums are finite (then every component is) and a
+    direction norm of at least :data:`MIN_DIRECTION_NORM`; anything else goes through
+    :func:`vec3` and :func:`unit3`, which raise the detailed errors.
+    """
+    if type(position) is np.ndarray and type(direction) is np.ndarray and position.dtype is _F64 \
+            and direction.dtype is _F64 and position.shape == (3,) and direction.shape == (3,):
+        p = position.tolist()
+        x, y, z = direction.tolist()
+        norm = _sqrt(x * x + y * y + z * z)
+        if _isfinite(p[0] + p[1] + p[2]) and _isfinite(norm) and norm >= MIN_DIRECTION_NORM:
+            return p, [x / norm, y / norm, z / norm]
+    return vec3(position, "position"), unit3(direction)
 
 
 def as_position(position: object, name: str = "position") -> np.ndarray:
