@@ -86,3 +86,14 @@ def test_blas_threads_are_limited_inside_and_restored_after():
     with single_blas_thread():
         assert all(n == 1 for n in blas_threads())
     assert blas_threads() == before
+
+
+def test_low_rank_logdet_update_matches_the_full_determinant(rng):
+    """The O1 fast path (matrix determinant lemma) against numpy's slogdet of every updated matrix."""
+    from bushing_pin.calibration.poses import _logdet_updates
+
+    B0 = rng.normal(size=(40, 9))
+    A = B0.T @ B0 + 1e-6 * np.eye(9)
+    blocks = rng.normal(size=(50, 3, 9))
+    full = np.linalg.slogdet(A[None] + np.einsum("cri,crj->cij", blocks, blocks))[1]
+    np.testing.assert_allclose(_logdet_updates(A, blocks), full, rtol=1e-10, atol=1e-9)

@@ -36,7 +36,12 @@ def test_human_output_and_table1(capsys):
     assert "39 profiles, 15 effective, 9540 points" in text and "hook lands" in text and "deg" in text
     assert main(["scan", "--table1"]) == 0
     text = capsys.readouterr().out
-    assert "paper: ROS fitting" in text and "0.21053" in text
+    # B of the paper's printed directions, computed here independently of the package (ERRATA 7)
+    from bushing_pin.scene.bushing import TABLE1_MODEL_DIRECTION, TABLE1_ROS_DIRECTION
+
+    a, b = np.asarray(TABLE1_ROS_DIRECTION, float), np.asarray(TABLE1_MODEL_DIRECTION, float)
+    B = np.degrees(np.arccos(a @ b / np.linalg.norm(a) / np.linalg.norm(b)))
+    assert "paper: ROS fitting" in text and f"{B:.5f}" in text
 
 
 @pytest.mark.parametrize("argv, match", [
@@ -46,7 +51,7 @@ def test_human_output_and_table1(capsys):
     (["fit", "/nonexistent/cloud.ply"], "cannot read"),
 ])
 def test_errors_are_one_line(argv, match, capsys):
-    if argv[1] == "--noise":  # argparse usage error: exit 2 via SystemExit
+    if argv[1] in ("--noise", "--outliers"):  # argparse usage error: exit 2 via SystemExit
         with pytest.raises(SystemExit) as exc:
             main(argv)
         assert exc.value.code == 2
@@ -61,3 +66,11 @@ def test_help_has_examples(cmd, capsys):
     with pytest.raises(SystemExit):
         main([cmd, "--help"])
     assert "examples:" in capsys.readouterr().out
+
+
+def test_upper_scanner_from_the_cli(capsys, arm):
+    """The offered --scanner choice works with its own default plan (the paper's start is out of its reach)."""
+    assert main(["scan", "--scanner", "upper_scanner", "--profiles", "10", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["scan"]["plan"]["scanner"] == "upper_scanner" and out["scan"]["effective_profiles"] == 10
+    assert out["fit_errors"]["axis_angle_error_rad"] < np.radians(0.01)

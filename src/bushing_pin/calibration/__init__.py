@@ -10,9 +10,11 @@ calibrated URDF export (:mod:`.export`) and plots (:mod:`.plots`).
 
 from bushing_pin.calibration.campaign import Campaign
 from bushing_pin.calibration.chain import Chain
+from bushing_pin.calibration.csvio import read_campaign, write_campaign
 from bushing_pin.calibration.export import calibrated_urdf, write_calibrated_urdf
 from bushing_pin.calibration.identify import CalibrationResult, FitOptions, identify
 from bushing_pin.calibration.params import ParameterLayout
+from bushing_pin.calibration.poses import Observability, Selection, candidate_set, observability, select_poses
 from bushing_pin.calibration.regressor import Identifiability, identifiability, theoretical_base_count
 from bushing_pin.calibration.residuals import Noise, residuals
 from bushing_pin.calibration.simulate import Spreads, TrueRobot, measure, true_robot
@@ -25,18 +27,25 @@ __all__ = [
     "FitOptions",
     "Identifiability",
     "Noise",
+    "Observability",
     "ParameterLayout",
+    "Selection",
     "Spreads",
     "TrueRobot",
     "ValidationReport",
     "calibrated_urdf",
+    "candidate_set",
     "cramer_rao_rms",
     "identifiability",
     "identify",
     "measure",
+    "observability",
+    "read_campaign",
     "residuals",
+    "select_poses",
     "theoretical_base_count",
     "true_robot",
     "validate",
     "write_calibrated_urdf",
+    "write_campaign",
 ]

@@ -188,12 +188,7 @@ class Chain:
                 Jr.append(se3_jexp(d))
         last = T[n - 1]
         dt = x[layout.tool_slice]
-        if layout.tool_size == 3:
-            tool = self.tool_nominal.copy()
-            tool[:3, 3] += dt
-        else:
-            tool = self.tool_nominal @ se3_exp(dt)
-        wMtool = last @ tool
+        wMtool = last @ self.tool_placement(dt)
         R, p = wMtool[:, :3, :3], wMtool[:, :3, 3]
         if not jacobian:
             return Prediction(R=R, p=p, J_point=None, J_rot=None)
@@ -210,6 +205,22 @@ class Chain:
         if layout.tool_size == 3:
             J_point[:, :, layout.tool_slice] = last[:, :3, :3]
         return Prediction(R=R, p=p, J_point=J_point, J_rot=J_rot)
+
+    def tool_placement(self, dt: np.ndarray) -> np.ndarray:
+        """The measured frame in its parent joint frame (4x4) for tool parameters ``dt``.
+
+        Args:
+            dt: ``(3,)`` point offset (m, parent-joint axes; translation corrected, rotation kept) or
+                ``(6,)`` frame increment ``[t (m); r (rad)]`` applied on the right of the nominal frame.
+        """
+        dt = np.asarray(dt, dtype=float)
+        if dt.shape == (3,):
+            tool = self.tool_nominal.copy()
+            tool[:3, 3] += dt
+            return tool
+        if dt.shape == (6,):
+            return self.tool_nominal @ se3_exp(dt)
+        raise InvalidParameter(f"tool parameters must have shape (3,) or (6,), got {dt.shape}")
 
     def with_nominal_base(self, base_nominal: np.ndarray) -> Chain:
         """A copy whose nominal base placement (4x4, root in W) is ``base_nominal``."""

@@ -91,13 +91,13 @@ def _rows(text: str) -> list[tuple[int, list[str]]]:
     return out
 
 
-def _number(cell: str, lineno: int, column: str) -> float:
+def _number(cell: str, lineno: int, column: str, source: str) -> float:
     try:
         value = float(cell)
     except ValueError:
-        raise MalformedFile(f"line {lineno}: column {column!r}: {cell!r} is not a number") from None
+        raise MalformedFile(f"{source}: line {lineno}: column {column!r}: {cell!r} is not a number") from None
     if not np.isfinite(value):
-        raise MalformedFile(f"line {lineno}: column {column!r}: {cell!r} is not finite")
+        raise MalformedFile(f"{source}: line {lineno}: column {column!r}: {cell!r} is not finite")
     return value
 
 
@@ -150,7 +150,7 @@ def parse_campaign(text: str, joint_names: tuple[str, ...], frame: str = TOOL_FR
             elif configs_ended:
                 raise MalformedFile(f"{source}: line {lineno}: a configuration after rows without one")
             else:
-                Q.append([_number(c, lineno, n) for c, n in zip(joint_cells, joint_names)])
+                Q.append([_number(c, lineno, n, source) for c, n in zip(joint_cells, joint_names)])
             if all(c == "" for c in pair_cells):
                 pairs_ended = True
                 continue
@@ -163,16 +163,16 @@ def parse_campaign(text: str, joint_names: tuple[str, ...], frame: str = TOOL_FR
                 except ValueError:
                     raise MalformedFile(f"{source}: line {lineno}: column {name!r}: {c!r} is not an integer "
                                         "row index") from None
-            d = _number(pair_cells[2], lineno, "distance")
+            d = _number(pair_cells[2], lineno, "distance", source)
             if d <= 0:
                 raise MalformedFile(f"{source}: line {lineno}: distance {d} must be > 0 (m)")
             pairs.append(ij)
             dists.append(d)
             continue
-        Q.append([_number(c, lineno, n) for c, n in zip(joint_cells, joint_names)])
+        Q.append([_number(c, lineno, n, source) for c, n in zip(joint_cells, joint_names)])
         if kind != "configurations":
             names = POSITION_COLUMNS if kind == "position" else POSE_COLUMNS
-            extra.append([_number(cells[col[n]].strip(), lineno, n) for n in names])
+            extra.append([_number(cells[col[n]].strip(), lineno, n, source) for n in names])
     if not Q:
         raise MalformedFile(f"{source}: no data rows")
     Qa = np.array(Q, dtype=float)

@@ -95,12 +95,7 @@ def calibrated_urdf(urdf_xml: str, chain: Chain, layout: ParameterLayout, x: np.
     parent_link = tool_joint.find("parent").get("link")
     model = chain.model
     jMparent = np.array(model.frames[model.getFrameId(parent_link)].placement.homogeneous)
-    dt = x[layout.tool_slice]
-    if layout.tool_size == 3:
-        jMtool = chain.tool_nominal.copy()
-        jMtool[:3, 3] += dt
-    else:
-        jMtool = chain.tool_nominal @ se3_exp(dt)
+    jMtool = chain.tool_placement(x[layout.tool_slice])
     _set_origin(tool_joint, np.linalg.inv(jMparent) @ jMtool)
     # base frame: new root link
     children = {j.find("child").get("link") for j in joints.values() if j.find("child") is not None}

@@ -12,8 +12,8 @@ values ``s_1 >= ... >= s_m`` over ``N`` measurements:
 :func:`select_poses` picks ``n`` of ``C`` candidate measurements greedily (each
 step adds the candidate that most improves the index), then runs exchange
 passes (swap a chosen one for an unchosen one while the index improves).
-O1 uses rank-one determinant updates over all candidates at once; O2-O4
-evaluate the spectrum of each candidate's update.
+O1 uses low-rank determinant updates (matrix determinant lemma) over all
+candidates at once; O2-O4 evaluate the spectrum of each candidate's update.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 
 from bushing_pin.calibration._blas import single_threaded
 from bushing_pin.calibration.campaign import Campaign
@@ -107,6 +108,32 @@ def _score(A: np.ndarray, N: int, index: str) -> np.ndarray:
     return _indices_from_gram(A, N)[..., INDICES.index(index)]
 
 
+def _logdet_updates(A: np.ndarray, blocks: np.ndarray) -> np.ndarray:
+    """``log det(A + B_c^T B_c)`` for every candidate block ``B_c`` ``(C, r, m)``, A ``(m, m)`` positive definite.
+
+    Low-rank determinant update (matrix determinant lemma): with ``A = L L^T`` and ``W_c = L^-1 B_c^T``,
+    ``det(A + B_c^T B_c) = det(A) det(I_r + W_c^T W_c)``: one Cholesky and ``C`` small ``r x r``
+    determinants instead of ``C`` determinants of ``m x m`` matrices.
+    """
+    C, r, m = blocks.shape
+    try:
+        L = np.linalg.cholesky(A)
+    except np.linalg.LinAlgError:  # not positive definite (cannot happen with the ridge): exact fallback
+        return _score(A[None] + np.einsum("cri,crj->cij", blocks, blocks), 0, "O1")
+    W = scipy.linalg.solve_triangular(L, blocks.reshape(C * r, m).T, lower=True).T.reshape(C, r, m)
+    S = np.einsum("cri,csi->crs", W, W) + np.eye(r)
+    sign, ld = np.linalg.slogdet(S)
+    return np.where(sign > 0, 2.0 * np.sum(np.log(np.diag(L))) + ld, -np.inf)
+
+
+def _candidate_scores(A: np.ndarray, G: np.ndarray, blocks: np.ndarray, idx: np.ndarray, N: int,
+                      index: str) -> np.ndarray:
+    """Index value of ``A + G_c`` for the candidates ``idx`` (fast low-rank path for O1)."""
+    if index == "O1":
+        return _logdet_updates(A, blocks[idx])
+    return _score(A[None] + G[idx], N, index)
+
+
 @single_threaded
 def select_poses(blocks: np.ndarray, n: int, index: str = "O1", exchange_passes: int = 2,
                  progress: Callable[[int], None] | None = None) -> Selection:
@@ -134,7 +161,7 @@ def select_poses(blocks: np.ndarray, n: int, index: str = "O1", exchange_passes:
     for step in range(n):
         scores = np.full(C, -np.inf)
         idx = np.flatnonzero(free)
-        scores[idx] = _score(A[None] + G[idx], step + 1, index if step + 1 >= m / r else "O1")
+        scores[idx] = _candidate_scores(A, G, blocks, idx, step + 1, index if step + 1 >= m / r else "O1")
         best = int(np.argmax(scores))
         chosen.append(best)
         free[best] = False
@@ -150,7 +177,7 @@ def select_poses(blocks: np.ndarray, n: int, index: str = "O1", exchange_passes:
             out = chosen[pos]
             A_minus = A - G[out]
             idx = np.flatnonzero(free)
-            scores = _score(A_minus[None] + G[idx], n, index)
+            scores = _candidate_scores(A_minus, G, blocks, idx, n, index)
             k = int(np.argmax(scores))
             if scores[k] > current * (1 + 1e-12) + 1e-12:
                 new = int(idx[k])

@@ -108,11 +108,7 @@ def perturbed_model(chain: Chain, layout: ParameterLayout, x: np.ndarray) -> tup
         model.jointPlacements[j] = model.jointPlacements[j] * pin.SE3(se3_exp(x[layout.placement_slice(k)]) @ offset)
     fid = model.getFrameId(chain.frame)
     frame = model.frames[fid]
-    dt = x[layout.tool_slice]
-    if layout.tool_size == 3:
-        frame.placement = pin.SE3(frame.placement.rotation, frame.placement.translation + dt)
-    else:
-        frame.placement = frame.placement * pin.exp6(pin.Motion(dt))
+    frame.placement = pin.SE3(chain.tool_placement(x[layout.tool_slice]))
     model.frames[fid] = frame
     return model, pin.SE3(chain.base_nominal @ se3_exp(x[layout.base_slice]))
 
@@ -135,7 +131,7 @@ def cycle_pairs(n: int, rng: np.random.Generator) -> np.ndarray:
 
 
 def measure(chain: Chain, robot: TrueRobot, Q: np.ndarray, measurement: str, noise: Noise,
-            rng: np.random.Generator | int | None = None, outlier_fraction: float = 0.0,
+            rng: np.random.Generator | int = 0, outlier_fraction: float = 0.0,
             outlier_size: float = 2e-3, pairs: np.ndarray | None = None) -> Campaign:
     """Simulate a campaign on the true robot.
 

@@ -18,7 +18,7 @@ from tqdm import tqdm
 from bushing_pin.calibration.campaign import Campaign
 from bushing_pin.calibration.chain import Chain
 from bushing_pin.calibration.csvio import read_campaign, write_campaign, write_configurations
-from bushing_pin.calibration.export import ROOT_LINK, write_calibrated_urdf
+from bushing_pin.calibration.export import ROOT_LINK, calibrated_urdf
 from bushing_pin.calibration.identify import LOSSES, FitOptions, identify
 from bushing_pin.calibration.params import MEASUREMENTS
 from bushing_pin.calibration.poses import (
@@ -33,9 +33,10 @@ from bushing_pin.calibration.poses import (
 from bushing_pin.calibration.residuals import Noise
 from bushing_pin.calibration.simulate import Spreads, cycle_pairs, measure, true_robot
 from bushing_pin.calibration.validate import validate
+from bushing_pin.cli._args import check_outputs, nonneg_float, pos_float, pos_int, seed
 from bushing_pin.cli._common import add_urdf_option, load_manipulator
 from bushing_pin.errors import InvalidParameter, MalformedFile
-from bushing_pin.io import atomic_write_json
+from bushing_pin.io import atomic_write_bytes, atomic_write_json, atomic_write_text
 from bushing_pin.model import TOOL_FRAME
 
 EXAMPLES = """examples:
@@ -44,37 +45,17 @@ EXAMPLES = """examples:
   bushing-pin calibrate fit campaign.csv -o calibrated.urdf --report report.json \\
       --held-out held_out.csv --plot errors.png
   bushing-pin calibrate poses --measurement position --candidates 2000 --n 30 -o poses.csv
-  bushing-pin calibrate simulate --configurations poses.csv -o selected_campaign.csv
+  bushing-pin calibrate simulate --configurations poses.csv --seed 1 -o selected_campaign.csv
+  bushing-pin calibrate fit selected_campaign.csv --held-out held_out.csv
 """
-
-
-def _nonneg_float(text: str) -> float:
-    value = float(text)
-    if not np.isfinite(value) or value < 0:
-        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text}")
-    return value
-
-
-def _pos_float(text: str) -> float:
-    value = _nonneg_float(text)
-    if value == 0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
-    return value
-
-
-def _pos_int(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {text}")
-    return value
 
 
 def _common(p: argparse.ArgumentParser) -> None:
     add_urdf_option(p)
     p.add_argument("--frame", default=TOOL_FRAME, help=f"measured frame on the tool (default {TOOL_FRAME})")
-    p.add_argument("--sigma", type=_pos_float, default=5e-5,
+    p.add_argument("--sigma", type=pos_float, default=5e-5,
                    help="position noise per axis and distance noise, m (default 5e-5 = 0.05 mm)")
-    p.add_argument("--sigma-rot", type=_pos_float, default=1e-4,
+    p.add_argument("--sigma-rot", type=pos_float, default=1e-4,
                    help="orientation noise per axis for pose data, rad (default 1e-4)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
 
@@ -91,24 +72,24 @@ def register(sub: argparse._SubParsersAction) -> None:
                         description="Draw a true robot from seeded spreads and measure it.",
                         epilog=EXAMPLES, formatter_class=fmt)
     s.add_argument("--measurement", choices=MEASUREMENTS, default="position", help="what is measured")
-    s.add_argument("--poses", type=_pos_int, default=50, help="random configurations within limits (default 50)")
+    s.add_argument("--poses", type=pos_int, default=50, help="random configurations within limits (default 50)")
     s.add_argument("--configurations", type=Path, default=None,
                    help="CSV of configurations (joint columns, m/rad) instead of random ones")
-    s.add_argument("--seed", type=int, default=0, help="seed of the true robot, poses and noise")
-    s.add_argument("--outliers", type=_nonneg_float, default=0.0, help="fraction of gross outliers, 0..0.5")
-    s.add_argument("--outlier-size", type=_pos_float, default=2e-3, help="gross error size, m (default 2e-3)")
-    s.add_argument("--spread-m", type=_nonneg_float, default=1e-3,
+    s.add_argument("--seed", type=seed, default=0, help="seed of the true robot, poses and noise")
+    s.add_argument("--outliers", type=nonneg_float, default=0.0, help="fraction of gross outliers, 0..0.5")
+    s.add_argument("--outlier-size", type=pos_float, default=2e-3, help="gross error size, m (default 2e-3)")
+    s.add_argument("--spread-m", type=nonneg_float, default=1e-3,
                    help="joint placement and prismatic offset error spread, m (default 1e-3)")
-    s.add_argument("--spread-rad", type=_nonneg_float, default=2e-3,
+    s.add_argument("--spread-rad", type=nonneg_float, default=2e-3,
                    help="joint placement and revolute offset error spread, rad (default 2e-3)")
-    s.add_argument("--frame-spread-m", type=_nonneg_float, default=5e-3,
+    s.add_argument("--frame-spread-m", type=nonneg_float, default=5e-3,
                    help="base and tool frame spread, m (default 5e-3)")
-    s.add_argument("--frame-spread-rad", type=_nonneg_float, default=5e-3,
+    s.add_argument("--frame-spread-rad", type=nonneg_float, default=5e-3,
                    help="base and tool frame spread, rad (default 5e-3)")
     s.add_argument("-o", "--output", type=Path, required=True, help="campaign CSV to write")
     s.add_argument("--held-out", type=Path, default=None,
                    help="also write noise-free true measurements at held-out configurations (CSV)")
-    s.add_argument("--held-out-poses", type=_pos_int, default=200, help="held-out configurations (default 200)")
+    s.add_argument("--held-out-poses", type=pos_int, default=200, help="held-out configurations (default 200)")
     s.add_argument("--true-urdf", type=Path, default=None, help="write the true robot as a URDF")
     s.add_argument("--truth", type=Path, default=None, help="write the true parameters as JSON (SI)")
     _common(s)
@@ -123,7 +104,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="held-out measurement CSV to validate against (points, or distances for distance data)")
     f.add_argument("--plot", type=Path, default=None, help="PNG of held-out errors before/after (needs --held-out)")
     f.add_argument("--loss", choices=LOSSES, default="linear", help="robust loss (default linear)")
-    f.add_argument("--f-scale", type=_pos_float, default=3.0, help="robust loss knee, in sigmas (default 3)")
+    f.add_argument("--f-scale", type=pos_float, default=3.0, help="robust loss knee, in sigmas (default 3)")
     f.add_argument("--root-link", default=ROOT_LINK, help=f"name of the measurement-frame root link "
                    f"(default {ROOT_LINK})")
     f.add_argument("--json", action="store_true", help="print the report as JSON (SI)")
@@ -134,13 +115,13 @@ def register(sub: argparse._SubParsersAction) -> None:
                         description="Greedy + exchange pose selection from random candidates.",
                         epilog=EXAMPLES, formatter_class=fmt)
     q.add_argument("--measurement", choices=MEASUREMENTS, default="position", help="what will be measured")
-    q.add_argument("--candidates", type=_pos_int, default=2000, help="random candidate configurations")
-    q.add_argument("--n", type=_pos_int, default=30, help="poses (pairs for distance) to choose (default 30)")
+    q.add_argument("--candidates", type=pos_int, default=2000, help="random candidate configurations")
+    q.add_argument("--n", type=pos_int, default=30, help="poses (pairs for distance) to choose (default 30)")
     q.add_argument("--index", choices=INDICES, default="O1",
                    help="O1 det^(1/m)/sqrt(N), O2 1/cond, O3 s_min, O4 noise amplification (default O1)")
-    q.add_argument("--compare", type=_pos_int, default=50,
+    q.add_argument("--compare", type=pos_int, default=50,
                    help="random campaign size to compare the accuracy with (default 50)")
-    q.add_argument("--seed", type=int, default=0, help="seed of the candidates")
+    q.add_argument("--seed", type=seed, default=0, help="seed of the candidates")
     q.add_argument("-o", "--output", type=Path, default=None, help="CSV of the chosen configurations")
     q.add_argument("--json", action="store_true", help="print JSON (SI)")
     _common(q)
@@ -157,10 +138,12 @@ def _noise(args: argparse.Namespace) -> Noise:
 
 
 def run_simulate(args: argparse.Namespace) -> int:
-    """Simulate a campaign."""
-    arm, chain = _chain(args)
+    """Simulate a campaign; every file is written only once all of them are computed."""
+    check_outputs([("-o", args.output, (".csv",)), ("--held-out", args.held_out, (".csv",)),
+                   ("--true-urdf", args.true_urdf, (".urdf",)), ("--truth", args.truth, (".json",))])
     if not 0 <= args.outliers < 0.5:
         raise InvalidParameter(f"--outliers must be in [0, 0.5), got {args.outliers}")
+    arm, chain = _chain(args)
     spreads = Spreads(placement_m=args.spread_m, placement_rad=args.spread_rad, offset_m=args.spread_m,
                       offset_rad=args.spread_rad, base_m=args.frame_spread_m, base_rad=args.frame_spread_rad,
                       tool_m=args.frame_spread_m, tool_rad=args.frame_spread_rad)
@@ -169,6 +152,11 @@ def run_simulate(args: argparse.Namespace) -> int:
     if args.configurations is not None:
         Q = read_campaign(args.configurations, arm.joint_names, args.frame)
         Q = Q if isinstance(Q, np.ndarray) else Q.Q
+        for k, q in enumerate(Q):  # a simulated robot moves within its joint limits
+            try:
+                arm.check_configuration(q, within_limits=True)
+            except InvalidParameter as exc:
+                raise InvalidParameter(f"{args.configurations}: data row {k + 1}: {exc}") from None
     else:
         Q = arm.random_configuration(rng, args.poses)
     noise = _noise(args)
@@ -181,23 +169,27 @@ def run_simulate(args: argparse.Namespace) -> int:
     campaign = parts[0] if len(parts) == 1 else _concat(parts)
     comment = (f"bushing-pin calibrate simulate: measurement={args.measurement} seed={args.seed} "
                f"sigma_m={args.sigma} sigma_rot_rad={args.sigma_rot} outliers={args.outliers} frame={args.frame}")
-    write_campaign(args.output, campaign, comment)
-    print(f"wrote {args.output}: {campaign.n_measurements} {args.measurement} measurements at "
-          f"{campaign.n_configurations} configurations (sigma {args.sigma * 1e3:.3f} mm)")
+    held = kind = None
     if args.held_out is not None:
         Qh = arm.random_configuration(rng, args.held_out_poses)
         kind = "distance" if args.measurement == "distance" else "position"
         exact = Noise(sigma=1e-300, sigma_rot=1e-300)
         held = measure(chain, robot, Qh, kind, exact, rng, pairs=cycle_pairs(len(Qh), rng) if kind == "distance"
                        else None)
+    true_urdf = None
+    if args.true_urdf is not None:
+        true_urdf = calibrated_urdf(_urdf_text(arm), chain, robot.layout, robot.x,
+                                    comment=f"true robot drawn by bushing-pin calibrate simulate, seed {args.seed}")
+    # everything is computed: write
+    write_campaign(args.output, campaign, comment)
+    print(f"wrote {args.output}: {campaign.n_measurements} {args.measurement} measurements at "
+          f"{campaign.n_configurations} configurations (sigma {args.sigma * 1e3:.3f} mm)")
+    if held is not None:
         write_campaign(args.held_out, held, f"noise-free true {kind} measurements at held-out configurations, "
                                             f"seed={args.seed}")
         print(f"wrote {args.held_out}: {held.n_measurements} noise-free held-out {kind} measurements")
-    if args.true_urdf is not None:
-        from bushing_pin.calibration.export import write_calibrated_urdf
-
-        write_calibrated_urdf(args.true_urdf, _urdf_text(arm), chain, robot.layout, robot.x,
-                              comment=f"true robot drawn by bushing-pin calibrate simulate, seed {args.seed}")
+    if true_urdf is not None:
+        atomic_write_text(args.true_urdf, true_urdf)
         print(f"wrote {args.true_urdf} (true robot; root link {ROOT_LINK})")
     if args.truth is not None:
         atomic_write_json(args.truth, robot.to_dict())
@@ -225,7 +217,11 @@ def _urdf_text(arm) -> str:
 
 
 def run_fit(args: argparse.Namespace) -> int:
-    """Fit a campaign."""
+    """Fit a campaign; the URDF, report and plot are written only once all of them are computed."""
+    check_outputs([("-o", args.output, (".urdf",)), ("--report", args.report, (".json",)),
+                   ("--plot", args.plot, (".png",))])
+    if args.plot is not None and args.held_out is None:
+        raise InvalidParameter("--plot needs --held-out (the plot shows held-out errors)")
     arm, chain = _chain(args)
     campaign = read_campaign(args.measurements, arm.joint_names, args.frame)
     if isinstance(campaign, np.ndarray):
@@ -247,18 +243,23 @@ def run_fit(args: argparse.Namespace) -> int:
         report["validation"] = {"file": str(args.held_out), "nominal_model": "nominal joints, base and tool fitted",
                                 **validation.to_dict()}
         if args.plot is not None:
-            from bushing_pin.calibration.plots import write_error_plot
+            from bushing_pin.calibration.plots import error_plot_png
 
-            write_error_plot(args.plot, validation.per_measurement_nominal, validation.per_measurement_calibrated,
-                             validation.cramer_rao_rms, title=f"{campaign.measurement} calibration, held-out",
-                             quantity="distance error" if validation.measurement == "distance" else "position error")
+            png = error_plot_png(validation.per_measurement_nominal, validation.per_measurement_calibrated,
+                                 validation.cramer_rao_rms, title=f"{campaign.measurement} calibration, held-out",
+                                 quantity="distance error" if validation.measurement == "distance"
+                                 else "position error")
             report["plot"] = str(args.plot)
-    elif args.plot is not None:
-        raise InvalidParameter("--plot needs --held-out (the plot shows held-out errors)")
+    urdf = None
     if args.output is not None:
-        write_calibrated_urdf(args.output, _urdf_text(arm), chain, result.layout, result.x, args.root_link,
-                              comment=f"calibrated by bushing-pin calibrate fit from {args.measurements.name}")
+        urdf = calibrated_urdf(_urdf_text(arm), chain, result.layout, result.x, args.root_link,
+                               comment=f"calibrated by bushing-pin calibrate fit from {args.measurements.name}")
         report["calibrated_urdf"] = str(args.output)
+    # everything is computed: write
+    if urdf is not None:
+        atomic_write_text(args.output, urdf)
+    if args.plot is not None:
+        atomic_write_bytes(args.plot, png)
     if args.report is not None:
         atomic_write_json(args.report, report)
     if args.json:
@@ -293,6 +294,10 @@ def _print_fit(result, validation, args) -> None:
 
 def run_poses(args: argparse.Namespace) -> int:
     """Choose poses."""
+    check_outputs([("-o", args.output, (".csv",))])
+    if max(args.n, args.compare) > args.candidates:
+        raise InvalidParameter(f"--n ({args.n}) and --compare ({args.compare}) must be <= --candidates "
+                               f"({args.candidates})")
     arm, chain = _chain(args)
     rng = np.random.default_rng(args.seed)
     noise = _noise(args)
@@ -311,8 +316,11 @@ def run_poses(args: argparse.Namespace) -> int:
         u = diff / np.linalg.norm(diff, axis=1, keepdims=True)
         G = np.einsum("ka,kam->km", u, G[tp[:, 1]] - G[tp[:, 0]])[:, None, :]
     n_max = max(args.n, args.compare)
-    if n_max > len(Qc):
-        raise InvalidParameter(f"--n and --compare must be <= --candidates ({len(Qc)})")
+    n_min = int(np.ceil(cs.blocks.shape[2] / cs.blocks.shape[1]))
+    if min(args.n, args.compare) < n_min:
+        raise InvalidParameter(f"--n ({args.n}) and --compare ({args.compare}) must be >= {n_min}: "
+                               f"{cs.blocks.shape[2]} base parameters need at least {n_min} "
+                               f"{'distance pairs' if args.measurement == 'distance' else 'poses'}")
     with tqdm(total=args.n, desc=f"selecting ({args.index})", unit="pose", file=sys.stderr,
               disable=args.no_progress) as bar:
         sel = select_poses(cs.scaled, args.n, args.index, progress=bar.update)

@@ -14,15 +14,16 @@ from pathlib import Path
 
 import numpy as np
 
-from bushing_pin.io import atomic_write_json
+from bushing_pin.cli._args import check_outputs, finite_float
+from bushing_pin.io import atomic_write_bytes, atomic_write_json
 from bushing_pin.scan.cylinder import fit_cylinder
-from bushing_pin.scan.plots import save_fit_png
+from bushing_pin.scan.plots import render_fit_png
 from bushing_pin.scan.ply import read_cloud
 
 EXAMPLES = """examples:
-  bushing-pin scan --out cloud.ply && bushing-pin fit cloud.ply
+  bushing-pin scan --out cloud.ply --out cloud.csv && bushing-pin fit cloud.ply
   bushing-pin fit cloud.csv --json
-  bushing-pin fit scan.ply --plot fit.png --out fit.json --trim 3
+  bushing-pin fit cloud.ply --plot fit.png --out fit.json --trim 3
 
 file formats: PLY (ascii or binary; vertex x y z in m, optional profile, vx vy vz)
 or CSV with a header row (x,y,z[,profile][,vx,vy,vz]; '#' lines are comments).
@@ -34,7 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("fit", help="robust cylinder fit of a point cloud file (m; prints mm, deg)",
                        description=__doc__, epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("cloud", type=Path, help="point cloud, .ply or .csv (coordinates in m)")
-    p.add_argument("--trim", type=float, default=3.5,
+    p.add_argument("--trim", type=finite_float, default=3.5,
                    help="outlier threshold in robust standard deviations of the residual (default 3.5, >= 2)")
     p.add_argument("--no-rays", action="store_true", help="ignore ray directions in the file (fit rho - R)")
     p.add_argument("--plain", action="store_true", help="no outlier rejection (plain least squares)")
@@ -46,14 +47,18 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Read, fit, report; returns the exit status."""
+    check_outputs([("--out", args.out, (".json",)), ("--plot", args.plot, (".png",))])
     cloud = read_cloud(args.cloud)
     rays = None if args.no_rays else cloud.directions
     fit = fit_cylinder(cloud.points, directions=rays, trim=args.trim, robust=not args.plain)
     out = {"file": str(args.cloud), "used_rays": rays is not None, "fit": fit.to_dict()}
+    png = None if args.plot is None else render_fit_png(cloud.points, fit, cloud.profile,
+                                                        title=f"cylinder fit of {args.cloud.name}")
+    # everything is computed: write
     if args.out is not None:
         atomic_write_json(args.out, out)
-    if args.plot is not None:
-        save_fit_png(args.plot, cloud.points, fit, cloud.profile, title=f"cylinder fit of {args.cloud.name}")
+    if png is not None:
+        atomic_write_bytes(args.plot, png)
     if args.json:
         print(json.dumps(out, indent=2))
         return 0

@@ -7,8 +7,9 @@ import json
 
 import numpy as np
 
+from bushing_pin.cli._args import format_q
 from bushing_pin.cli._common import add_urdf_option, load_manipulator
-from bushing_pin.load.fit import PAPER_FEA, default_fit, fea_configuration
+from bushing_pin.load.fit import PAPER_FEA, default_fit, fea_configuration, paper_fea_ratio
 from bushing_pin.load.loadcase import HOOK_FRAMES, PAPER_G, LoadCase
 from bushing_pin.load.stiffness import compliance_geometry
 
@@ -31,7 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--g", type=float, default=PAPER_G, help=f"gravity in m/s^2 (default {PAPER_G}, the paper's)")
     p.add_argument("--safety-factor", type=float, default=1.5, help="multiplies the weight (-, default 1.5)")
     p.add_argument("--q", type=float, nargs=7, metavar="Q", default=None,
-                   help="configuration q1..q7 (m, rad) instead of the FEA configuration")
+                   help="configuration q1..q7 (m, rad; within the joint limits) instead of the FEA configuration")
     p.add_argument("--breakdown", action="store_true", help="list the deflection caused by each joint and segment")
     p.add_argument("--json", action="store_true", help="print JSON (SI units) instead of tables")
     add_urdf_option(p)
@@ -43,11 +44,12 @@ def run(args: argparse.Namespace) -> int:
     arm = load_manipulator(args)
     load = LoadCase.from_ratio(args.ratio, args.mass, g=args.g, safety_factor=args.safety_factor)
     fit = default_fit(arm)
-    q = fea_configuration(arm) if args.q is None else arm.check_configuration(np.array(args.q))
+    q = fea_configuration(arm) if args.q is None else arm.check_configuration(np.array(args.q), within_limits=True)
     W = load.wrenches()
     D = fit.model.deflection(arm, q, W)
     contrib = fit.model.contributions(compliance_geometry(arm, q), W) if args.breakdown else {}
-    paper = PAPER_FEA.get(load.ratio_text) if abs(load.total_force - 25500.0) < 1e-6 and args.q is None else None
+    ratio = paper_fea_ratio(load)
+    paper = PAPER_FEA[ratio] if ratio is not None and args.q is None else None
     if args.json:
         out = {"load": load.to_dict(), "q": q.tolist(), "fea_configuration": args.q is None,
                "deflection": {f: {"displacement_m": D[k, :3].tolist(), "rotation_rad": D[k, 3:].tolist(),
@@ -64,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
           f"split {load.ratio_text} (lower:upper)")
     print(f"  hook_tcp   {lower:10.1f} N   upper_hook {upper:10.1f} N   (along gravity, -z of base_link)")
     where = "FEA configuration (maximum arm length)" if args.q is None else "given configuration"
-    print(f"{where}: q = [" + ", ".join(f"{v:.4f}" for v in q) + "] (m, rad)")
+    print(f"{where}: {format_q(arm.joint_names, (j.kind for j in arm.joints), q)}")
     print("  frame        dx (mm)    dy (mm)    dz (mm)   |d| (mm)   rot (mrad)")
     for k, f in enumerate(HOOK_FRAMES):
         d = D[k, :3] * 1e3
@@ -79,7 +81,10 @@ def run(args: argparse.Namespace) -> int:
           + ", ".join(f"{n.split(':')[1]} {1 / fit.model.theta[fit.model.names.index(n)] / 1e6:.2f} MN/m"
                       for n in ("joint:boom_translation", "joint:hook_telescope")))
     if contrib:
-        print("breakdown (hook_tcp | upper_hook, mm):")
+        print("breakdown of the displacement (mm):")
+        print(f"  {'source':<28} {'hook_tcp':^26s}  | {'upper_hook':^26s}")
+        print(f"  {'':<28} " + " ".join(f"{c:>8s}" for c in ("dx", "dy", "dz")) + "  | "
+              + " ".join(f"{c:>8s}" for c in ("dx", "dy", "dz")))
         for name, v in contrib.items():
             a, b = v[0, :3] * 1e3, v[1, :3] * 1e3
             print(f"  {name:<28} " + " ".join(f"{x:8.4f}" for x in a) + "  | " + " ".join(f"{x:8.4f}" for x in b))

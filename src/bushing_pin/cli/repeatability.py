@@ -6,6 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
+from bushing_pin.cli._args import check_outputs, format_q, int_at_least, nonneg_float, nonneg_int, pos_int, seed
 from bushing_pin.cli._common import add_urdf_option, load_manipulator
 from bushing_pin.errors import InvalidParameter
 from bushing_pin.io import atomic_write_bytes
@@ -42,21 +43,24 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--mass", type=float, default=1700.0, help="payload mass in kg (default 1700)")
     p.add_argument("--g", type=float, default=PAPER_G, help=f"gravity in m/s^2 (default {PAPER_G})")
     p.add_argument("--safety-factor", type=float, default=1.5, help="multiplies the weight (-, default 1.5)")
-    p.add_argument("--samples", type=int, default=61, help="path samples over the insertion length (default 61)")
+    p.add_argument("--samples", type=int_at_least(2), default=61,
+                   help="path samples over the insertion length (default 61)")
     p.add_argument("--arm-length", type=_arm_length, default="max",
                    help="start boom_translation: 'max' (default), 'middle' or a value in m")
     p.add_argument("--png", type=Path, default=None, help="write the tracks/deviation plot to this PNG file")
     p.add_argument("--compensate", action="store_true",
                    help="simulate an elastic calibration campaign, identify, compensate and evaluate")
-    p.add_argument("--noise", type=float, default=5e-5, help="measurement noise per coordinate in m (default 5e-5)")
-    p.add_argument("--configs", type=int, default=30, help="campaign configurations (default 30)")
-    p.add_argument("--prior-spread", type=float, default=0.5,
+    p.add_argument("--noise", type=nonneg_float, default=5e-5,
+                   help="measurement noise per coordinate in m (default 5e-5)")
+    p.add_argument("--configs", type=pos_int, default=30, help="campaign configurations (default 30)")
+    p.add_argument("--prior-spread", type=nonneg_float, default=0.5,
                    help="relative std of the prior compliances for the MAP estimate (-, default 0.5); "
                    "0 = plain least squares")
-    p.add_argument("--iso-samples", type=int, default=0,
+    p.add_argument("--iso-samples", type=nonneg_int, default=0,
                    help="ISO 9283 Monte Carlo samples at the start pose (0 = skip; 100000 takes < 1 s)")
-    p.add_argument("--iso-cycles", type=int, default=200, help="ISO 9283 path cycles per path sample (default 200)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--iso-cycles", type=int_at_least(2), default=200,
+                   help="ISO 9283 path cycles per path sample (default 200)")
+    p.add_argument("--seed", type=seed, default=0, help="random seed (default 0)")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bars")
     p.add_argument("--json", action="store_true", help="print JSON (SI units) instead of tables")
     add_urdf_option(p)
@@ -65,8 +69,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Compute and print the repeatability report."""
-    if args.png is not None and not args.png.resolve().parent.is_dir():
-        raise InvalidParameter(f"cannot write {args.png}: folder {args.png.resolve().parent} does not exist")
+    check_outputs([("--png", args.png, (".png",))])
+    if args.iso_samples == 1:
+        raise InvalidParameter("--iso-samples must be 0 (skip) or >= 2, got 1")
     arm = load_manipulator(args)
     ratios = args.ratio or ["1:1", "2:1"]
     loads = [LoadCase.from_ratio(r, args.mass, g=args.g, safety_factor=args.safety_factor) for r in ratios]
@@ -77,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
     if args.compensate:
         elastic = elastic_calibration(arm, stiffness, path, loads, n_configurations=args.configs, noise=args.noise,
                                       prior_spread=None if args.prior_spread == 0 else args.prior_spread,
-                                      rng=args.seed)
+                                      rng=args.seed, progress=not args.no_progress)
     iso = {}
     if args.iso_samples:
         mc = MonteCarlo(arm, stiffness)
@@ -102,8 +107,8 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(out, indent=2))
         return 0
     q0 = path.Q[0]
-    print(f"extraction: {path.bushing.insertion_depth:g} m along the bushing axis, {len(path.s)} samples; start q = ["
-          + ", ".join(f"{v:.4f}" for v in q0) + "] (m, rad)")
+    print(f"extraction: {path.bushing.insertion_depth * 1e3:.0f} mm along the bushing axis, {len(path.s)} samples")
+    print(f"start: {format_q(arm.joint_names, (j.kind for j in arm.joints), q0)}")
     print("load   hook        max |d| (mm)  line distance (mm)  max off-axis (mm)  | FEA |d| (mm)  Eq.45 paper (mm)"
           "  Eq.45 of model (mm)")
     for r in reports:

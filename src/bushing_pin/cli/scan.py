@@ -18,17 +18,17 @@ from pathlib import Path
 
 import numpy as np
 
+from bushing_pin.cli._args import angle, check_outputs, fraction, int_at_least, length, pos_int, seed
 from bushing_pin.cli._common import add_urdf_option, load_manipulator
 from bushing_pin.errors import InvalidParameter
-from bushing_pin.io import atomic_write_json
+from bushing_pin.io import atomic_write_bytes, atomic_write_json
 from bushing_pin.scan.cylinder import CylinderFit, fit_cylinder
-from bushing_pin.scan.plots import save_fit_png
+from bushing_pin.scan.plots import render_fit_png
 from bushing_pin.scan.ply import PointCloud, write_cloud
 from bushing_pin.scan.profiler import ProfilerSettings, add_outliers
 from bushing_pin.scan.sweep import SCANNER_FRAMES, ScanPlan, scan_bushing
 from bushing_pin.scan.table1 import reproduce_table1
 from bushing_pin.scan.target import hook_target_from_fit
-from bushing_pin.scan.units import parse_angle, parse_length
 from bushing_pin.scene import Bushing, axis_angle_deg
 
 EXAMPLES = """examples:
@@ -36,25 +36,12 @@ EXAMPLES = """examples:
   bushing-pin scan --noise 1mm --outliers 0.03 --out cloud.ply --plot scan.png
   bushing-pin scan --noise 0.2mm --out cloud.csv --fit-json fit.json --json
   bushing-pin scan --table1                          # the paper's Table 1 next to ours
+  bushing-pin scan --scanner upper_scanner --profiles 20
   bushing-pin fit cloud.ply                          # fit a cloud from a file (real scanner)
 
 lengths accept units: 0.2mm, 1 cm, 0.0002 (bare numbers are metres);
 angles: 0.5deg, 2 mrad, 0.01 (bare numbers are radians).
 """
-
-
-def _length(text: str) -> float:
-    try:
-        return parse_length(text)
-    except InvalidParameter as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from exc
-
-
-def _angle(text: str) -> float:
-    try:
-        return parse_angle(text)
-    except InvalidParameter as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from exc
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -63,28 +50,40 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("scan", help="virtual laser scan of the bushing, cylinder fit, hook target (mm, deg)",
                        description=__doc__, epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     g = p.add_argument_group("profiler")
-    g.add_argument("--noise", type=_length, default=None, metavar="LENGTH",
+    g.add_argument("--noise", type=length, default=None, metavar="LENGTH",
                    help="range noise sigma along the rays (length, e.g. 0.2mm; default 0.2 mm, "
                         "0 with --table1 like the paper's ROS simulation)")
-    g.add_argument("--dropout", type=float, default=0.0, help="probability that a ray returns nothing (0..1)")
-    g.add_argument("--outliers", type=float, default=0.0,
+    g.add_argument("--dropout", type=fraction, default=0.0, help="probability that a ray returns nothing (0..1)")
+    g.add_argument("--outliers", type=fraction, default=0.0,
                    help="fraction of points replaced by spurious returns 5-100 mm off along their ray (0..1)")
-    g.add_argument("--fov", type=_angle, default=s.fov, metavar="ANGLE",
+    g.add_argument("--fov", type=angle, default=s.fov, metavar="ANGLE",
                    help=f"fan angle (angle; default {np.degrees(s.fov):.1f} deg)")
-    g.add_argument("--points-per-profile", type=int, default=s.n_points,
+    g.add_argument("--points-per-profile", type=int_at_least(2), default=s.n_points,
                    help=f"rays per profile (default {s.n_points})")
-    g.add_argument("--range", type=_length, nargs=2, default=(s.min_range, s.max_range), metavar=("MIN", "MAX"),
+    g.add_argument("--range", type=length, nargs=2, default=(s.min_range, s.max_range), metavar=("MIN", "MAX"),
                    help=f"measuring window (lengths; default {s.min_range} {s.max_range} m)")
     g = p.add_argument_group("sweep")
-    g.add_argument("--profiles", type=int, default=d.n_profiles, help=f"profiles (stations) (default {d.n_profiles})")
-    g.add_argument("--spacing", type=_length, default=d.spacing, metavar="LENGTH",
+    g.add_argument("--profiles", type=pos_int, default=d.n_profiles,
+                   help=f"profiles (stations) (default {d.n_profiles})")
+    g.add_argument("--spacing", type=length, default=d.spacing, metavar="LENGTH",
                    help=f"boom travel between profiles (length; default {d.spacing * 1e3:.0f} mm)")
-    g.add_argument("--clearance", type=_length, default=d.clearance, metavar="LENGTH",
+    g.add_argument("--clearance", type=length, default=d.clearance, metavar="LENGTH",
                    help=f"scanner-to-surface distance (length; default {d.clearance} m)")
-    g.add_argument("--misalignment", type=_angle, default=d.misalignment, metavar="ANGLE",
+    g.add_argument("--misalignment", type=angle, default=d.misalignment, metavar="ANGLE",
                    help="coarse-positioning yaw error of the boom (angle; default 0)")
-    g.add_argument("--scanner", choices=SCANNER_FRAMES, default=d.scanner, help="scanner frame (default lower)")
-    g.add_argument("--seed", type=int, default=0, help="random seed of noise, dropout and outliers (default 0)")
+    g.add_argument("--scanner", choices=SCANNER_FRAMES, default=d.scanner,
+                   help="scanner frame (default lower_scanner)")
+    g.add_argument("--start", type=length, default=None, metavar="LENGTH",
+                   help=f"axial coordinate of the first station from the bushing's axis point (length; default "
+                        f"{d.s_start} m for lower_scanner, {ScanPlan.for_scanner('upper_scanner').s_start} m for "
+                        "upper_scanner)")
+    g.add_argument("--hook-telescope", type=length, default=None, metavar="LENGTH",
+                   help=f"hook_telescope held during the sweep (length; default {d.hook_telescope} m for "
+                        f"lower_scanner, {ScanPlan.for_scanner('upper_scanner').hook_telescope} m for upper_scanner)")
+    g.add_argument("--min-fraction", type=float, default=d.min_fraction,
+                   help=f"fraction of the fan's rays that must return for an effective profile, in (0, 1] "
+                        f"(default {d.min_fraction}; lower it with --dropout)")
+    g.add_argument("--seed", type=seed, default=0, help="random seed of noise, dropout and outliers (default 0)")
     g = p.add_argument_group("output")
     g.add_argument("--out", type=Path, action="append", default=[], metavar="FILE",
                    help="write the cloud (m) as .ply or .csv; repeatable")
@@ -104,15 +103,18 @@ def _fit_errors(fit: CylinderFit, truth: Bushing) -> dict[str, float]:
 
 def run(args: argparse.Namespace) -> int:
     """Scan, fit, target; returns the exit status."""
+    if args.table1 and (args.out or args.plot or args.fit_json):
+        raise InvalidParameter("--table1 prints the table only; it writes no --out, --plot or --fit-json file")
+    check_outputs([*(("--out", path, (".ply", ".csv")) for path in args.out), ("--plot", args.plot, (".png",)),
+                   ("--fit-json", args.fit_json, (".json",))])
     arm = load_manipulator(args)
-    for name in ("dropout", "outliers"):
-        if not 0.0 <= getattr(args, name) < 1.0:
-            raise InvalidParameter(f"--{name} = {getattr(args, name)} must be in [0, 1)")
     sigma = args.noise if args.noise is not None else (0.0 if args.table1 else 0.0002)
     settings = ProfilerSettings(fov=args.fov, n_points=args.points_per_profile, min_range=args.range[0],
                                 max_range=args.range[1], sigma=sigma, dropout=args.dropout)
-    plan = ScanPlan(n_profiles=args.profiles, spacing=args.spacing, clearance=args.clearance,
-                    misalignment=args.misalignment, scanner=args.scanner)
+    extra = {k: v for k, v in (("s_start", args.start), ("hook_telescope", args.hook_telescope)) if v is not None}
+    plan = ScanPlan.for_scanner(args.scanner, n_profiles=args.profiles, spacing=args.spacing,
+                                clearance=args.clearance, misalignment=args.misalignment,
+                                min_fraction=args.min_fraction, **extra)
     if args.table1:
         report = reproduce_table1(arm, settings, plan, args.seed)
         print(json.dumps(report.to_dict(), indent=2) if args.json else report.text())
@@ -122,19 +124,23 @@ def run(args: argparse.Namespace) -> int:
     scan = scan_bushing(arm, truth, settings, plan, rng)
     if len(scan.points) == 0:
         raise InvalidParameter(f"no effective profile among {scan.n_profiles}: hits per profile "
-                               f"{scan.hits.tolist()}; check --range, --clearance, --fov")
+                               f"{scan.hits.tolist()} of {settings.n_points} rays, a fraction "
+                               f"{plan.min_fraction:g} of them needed; check --range, --clearance, --fov, "
+                               "--misalignment, --dropout and --min-fraction")
     points = scan.points
     if args.outliers > 0:
         points, _ = add_outliers(points, scan.directions, args.outliers, rng)
     cloud = PointCloud(points, scan.profile, scan.directions)
     fit = fit_cylinder(points, directions=scan.directions, reference_direction=truth.direction)
     target = hook_target_from_fit(arm, fit, truth)
+    png = None if args.plot is None else render_fit_png(
+        points, fit, scan.profile,
+        title=f"virtual scan: {scan.n_effective}/{scan.n_profiles} profiles, sigma {settings.sigma * 1e3:g} mm")
+    # everything is computed: write
     for path in args.out:
         write_cloud(path, cloud)
-    if args.plot is not None:
-        save_fit_png(args.plot, points, fit, scan.profile,
-                     title=f"virtual scan: {scan.n_effective}/{scan.n_profiles} profiles, sigma "
-                           f"{settings.sigma * 1e3:g} mm")
+    if png is not None:
+        atomic_write_bytes(args.plot, png)
     out = {"scan": scan.summary(), "fit": fit.to_dict(), "fit_errors": _fit_errors(fit, truth),
            "hook_target": target.to_dict(), "files": [str(p) for p in args.out]}
     if args.fit_json is not None:

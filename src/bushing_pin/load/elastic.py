@@ -22,10 +22,12 @@
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import qr
+from tqdm import tqdm
 
 from bushing_pin.errors import ConvergenceError, DegenerateInput, InvalidParameter
 from bushing_pin.load.loadcase import HOOK_FRAMES, LoadCase
@@ -71,7 +73,7 @@ def campaign_configurations(arm: Manipulator, n: int, rng: np.random.Generator |
 
 
 def simulate_campaign(arm: Manipulator, true_model: StiffnessModel, Q: np.ndarray, loads: list[LoadCase],
-                      noise: float = 5e-5, rng: np.random.Generator | int | None = None) -> Campaign:
+                      noise: float = 5e-5, rng: np.random.Generator | int = 0, progress: bool = False) -> Campaign:
     """Measure every configuration of ``Q`` under every load of ``loads``.
 
     Args:
@@ -81,6 +83,7 @@ def simulate_campaign(arm: Manipulator, true_model: StiffnessModel, Q: np.ndarra
         loads: load cases applied at each configuration.
         noise: position noise per coordinate (m), >= 0.
         rng: generator or seed.
+        progress: show a progress bar on stderr (one step per configuration).
     """
     if not np.isfinite(noise) or noise < 0:
         raise InvalidParameter(f"measurement noise = {noise!r} m must be >= 0")
@@ -88,7 +91,8 @@ def simulate_campaign(arm: Manipulator, true_model: StiffnessModel, Q: np.ndarra
         raise InvalidParameter("a campaign needs at least one load case")
     gen = np.random.default_rng(rng)
     Qs, Ws, D = [], [], []
-    for q in np.atleast_2d(Q):
+    for q in tqdm(np.atleast_2d(Q), desc="elastic campaign", unit="config", file=sys.stderr, disable=not progress,
+                  leave=False):
         C = true_model.cartesian_compliance(compliance_geometry(arm, q))
         for lc in loads:
             W = lc.wrenches()
@@ -137,7 +141,7 @@ class Identification:
 
 
 def identify(arm: Manipulator, prior: StiffnessModel, campaign: Campaign, *, rtol: float = 1e-6,
-             prior_spread: float | None = 0.5) -> Identification:
+             prior_spread: float | None = 0.5, progress: bool = False) -> Identification:
     """Linear least-squares identification of the compliances (see the module docstring).
 
     Args:
@@ -148,6 +152,7 @@ def identify(arm: Manipulator, prior: StiffnessModel, campaign: Campaign, *, rto
         prior_spread: relative standard deviation of the prior compliances; the estimate is then the
             maximum a posteriori (ridge towards the prior, weighted by the noise). ``None``: plain
             truncated-SVD least squares (unbiased, but it amplifies noise along weak directions).
+        progress: show a progress bar on stderr (one step per measurement).
 
     Raises:
         DegenerateInput: the campaign identifies nothing (rank 0).
@@ -157,8 +162,12 @@ def identify(arm: Manipulator, prior: StiffnessModel, campaign: Campaign, *, rto
     if prior_spread is not None and not (np.isfinite(prior_spread) and prior_spread > 0):
         raise InvalidParameter(f"prior_spread = {prior_spread!r} must be > 0 (or None for plain least squares)")
     rows, ys = [], []
-    for q, W, d in zip(campaign.Q, campaign.wrenches, campaign.measured):
-        Phi = prior.regressor(compliance_geometry(arm, q), W)
+    geo, q_geo = None, None
+    for q, W, d in tqdm(zip(campaign.Q, campaign.wrenches, campaign.measured), total=len(campaign.Q),
+                        desc="elastic identification", unit="meas", file=sys.stderr, disable=not progress, leave=False):
+        if q_geo is None or not np.array_equal(q, q_geo):  # consecutive loads share a configuration
+            geo, q_geo = compliance_geometry(arm, q), q
+        Phi = prior.regressor(geo, W)
         rows.append(Phi[[0, 1, 2, 6, 7, 8]])
         ys.append(d.reshape(6))
     A = np.vstack(rows) * prior.theta  # scaled columns: unknown x with theta = prior * x
@@ -326,7 +335,8 @@ class ElasticResult:
 
 def elastic_calibration(arm: Manipulator, prior: StiffnessModel, path: ExtractionPath, loads: list[LoadCase], *,
                         n_configurations: int = 30, noise: float = 5e-5, truth_spread: float = 0.3,
-                        prior_spread: float | None = 0.5, rng: np.random.Generator | int | None = 0) -> ElasticResult:
+                        prior_spread: float | None = 0.5, rng: np.random.Generator | int = 0,
+                        progress: bool = False) -> ElasticResult:
     """Simulate a campaign, identify, compensate ``path`` for each of ``loads`` and evaluate on the truth.
 
     Args:
@@ -340,13 +350,14 @@ def elastic_calibration(arm: Manipulator, prior: StiffnessModel, path: Extractio
         truth_spread: log-normal spread of the true compliances around the prior (-).
         prior_spread: see :func:`identify`.
         rng: generator or seed.
+        progress: progress bars on stderr for the campaign and the identification.
     """
     gen = np.random.default_rng(rng)
     true_model = perturbed(prior, gen, truth_spread)
     Q = campaign_configurations(arm, n_configurations, gen)
     test_loads = [LoadCase.from_ratio(r, m, safety_factor=1.0) for m in CAMPAIGN_MASSES for r in CAMPAIGN_RATIOS]
-    camp = simulate_campaign(arm, true_model, Q, test_loads, noise, gen)
-    ident = identify(arm, prior, camp, prior_spread=prior_spread)
+    camp = simulate_campaign(arm, true_model, Q, test_loads, noise, gen, progress=progress)
+    ident = identify(arm, prior, camp, prior_spread=prior_spread, progress=progress)
     unc, comp, comp3 = {}, {}, {}
     for lc in loads:
         key = lc.ratio_text

@@ -55,6 +55,17 @@ def _group_masks(names: tuple[str, ...]) -> np.ndarray:
     return masks
 
 
+def paper_fea_ratio(load: LoadCase) -> str | None:
+    """The :data:`PAPER_FEA` key of ``load`` if it is one of the paper's FEA cases, else ``None``.
+
+    A paper case has the paper's design load (:class:`LoadCase` defaults: 1700 kg x 10 m/s^2 x 1.5 =
+    25500 N) and a split the FEA reports (1:1 or 2:1).
+    """
+    ratio = load.ratio_text
+    same_force = abs(load.total_force - LoadCase().total_force) <= 1e-9 * LoadCase().total_force
+    return ratio if same_force and ratio in PAPER_FEA else None
+
+
 def fea_configuration(arm: Manipulator, bushing: Bushing | None = None) -> np.ndarray:
     """The configuration of the paper's FEA ``(7,)`` (m, rad); see the module docstring."""
     b = bushing or Bushing()

@@ -252,7 +252,7 @@ class MonteCarlo:
         return p, rv
 
     def pose(self, q: np.ndarray, n: int, noise: JointNoise, load: LoadCase | None = None,
-             spread: LoadSpread | None = None, rng: np.random.Generator | int | None = None,
+             spread: LoadSpread | None = None, rng: np.random.Generator | int = 0,
              progress: bool = True) -> PoseStats:
         """ISO 9283 AP/RP at ``q`` from ``n`` samples, in chunks with a progress bar on stderr."""
         if not isinstance(n, (int, np.integer)) or n < 2:
@@ -270,7 +270,7 @@ class MonteCarlo:
         return pose_stats(P, self.screws.fk(self.arm.check_configuration(q))[:3, 3], V)
 
     def path(self, Q: np.ndarray, cycles: int, noise: JointNoise, load: LoadCase | None = None,
-             spread: LoadSpread | None = None, rng: np.random.Generator | int | None = None,
+             spread: LoadSpread | None = None, rng: np.random.Generator | int = 0,
              progress: bool = True) -> PathStats:
         """ISO 9283 AT/RT along the configurations ``Q`` ``(m, 7)``, ``cycles`` samples per point."""
         Q = np.atleast_2d(np.asarray(Q, dtype=float))

@@ -37,10 +37,11 @@ def repeatability_png(reports: list[RepeatabilityReport], compensated: dict[str,
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(9, 8), sharex=True)
-    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    fig = Figure(figsize=(13, 8))
+    ax1, ax2 = fig.subplots(2, 1, sharex=True)
+    colours = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
     ax1.axhline(0.0, color="k", lw=1.5, label="commanded track (on the axis)")
     for i, rep in enumerate(reports):
         c = colours[i % len(colours)]
@@ -51,7 +52,8 @@ def repeatability_png(reports: list[RepeatabilityReport], compensated: dict[str,
         ax1.plot(s, lat * 1e3, ":", color=c, label=f"{rep.load.ratio_text} loaded, lateral offset")
         fit_pts = tr.loaded_line.at(tr.loaded_line.project(tr.loaded))
         fup, _ = _offsets(rep, 0, fit_pts)
-        ax1.plot(s, fup * 1e3, "--", color=c, lw=0.8, alpha=0.7)
+        ax1.plot(s, fup * 1e3, "--", color=c, lw=0.8, alpha=0.7,
+                 label=f"{rep.load.ratio_text} Eq. 44 line fit of the loaded track, vertical offset")
         ax2.plot(s, tr.deviation_from_target * 1e3, "-", color=c,
                  label=f"{rep.load.ratio_text} hook_tcp (max line distance {tr.max_line_distance * 1e3:.3f} mm)")
         ax2.plot(s, rep.tracks[1].deviation_from_target * 1e3, ":", color=c,
@@ -63,17 +65,16 @@ def repeatability_png(reports: list[RepeatabilityReport], compensated: dict[str,
                      f"(max {dev[:, 0].max() * 1e3:.3f} mm)")
     ax1.set_ylabel("offset from the commanded track (mm)")
     ax1.set_title("Extraction tracks of hook_tcp: commanded vs loaded (dashed: Eq. 44 line fit)")
-    ax1.legend(fontsize=7, loc="best")
+    ax1.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax1.grid(alpha=0.3)
     ax2.axhline(0.1, color="grey", lw=0.8, ls="--", label="0.1 mm target")
     ax2.set_xlabel("travel along the bushing axis from the installed position (m)")
     ax2.set_ylabel("distance from the axis line (mm)")
     ax2.set_title("Deviation along the insertion length")
-    ax2.legend(fontsize=7, loc="best")
+    ax2.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax2.grid(alpha=0.3)
     ax2.set_ylim(bottom=0.0)
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
-    plt.close(fig)
     return buf.getvalue()

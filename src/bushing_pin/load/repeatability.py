@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bushing_pin.errors import DegenerateInput
-from bushing_pin.load.fit import PAPER_FEA, fea_configuration
+from bushing_pin.load.fit import fea_configuration, paper_fea_ratio
 from bushing_pin.load.loadcase import HOOK_FRAMES, LoadCase
 from bushing_pin.load.path import ExtractionPath
 from bushing_pin.load.stiffness import StiffnessModel
@@ -209,6 +209,6 @@ def repeatability(arm: Manipulator, load: LoadCase, stiffness: StiffnessModel,
         tracks.append(compare_tracks(frame, commanded, commanded + D[:, k, :3], target_line))
     q_fea = fea_configuration(arm, path.bushing)
     fea = stiffness.deflection(arm, q_fea, load.wrenches())[0, :3]
-    ratio = load.ratio_text
-    paper = PAPER_EQ45.get(ratio) if ratio in PAPER_FEA and abs(load.total_force - 25500.0) < 1e-6 else None
+    ratio = paper_fea_ratio(load)
+    paper = PAPER_EQ45.get(ratio) if ratio is not None else None
     return RepeatabilityReport(load, path, D, (tracks[0], tracks[1]), fea, paper)

@@ -13,6 +13,7 @@ from bushing_pin.scan.cylinder import CylinderFit, fit_cylinder
 from bushing_pin.scan.ply import PointCloud, read_cloud, write_cloud
 from bushing_pin.scan.profiler import ProfilerSettings, add_outliers, intersect_bushing, take_profile
 from bushing_pin.scan.sweep import ScanPlan, ScanResult, scan_bushing, scanning_configuration, sweep
+from bushing_pin.scan.table1 import Table1Report, reproduce_table1
 from bushing_pin.scan.target import HookTargetResult, fitted_bushing, hook_target_from_fit
 
 __all__ = [
@@ -23,6 +24,7 @@ __all__ = [
     "ProfilerSettings",
     "ScanPlan",
     "ScanResult",
+    "Table1Report",
     "add_outliers",
     "cylinder_crlb",
     "fit_cylinder",
@@ -30,6 +32,7 @@ __all__ = [
     "hook_target_from_fit",
     "intersect_bushing",
     "read_cloud",
+    "reproduce_table1",
     "scan_bushing",
     "scanning_configuration",
     "sweep",

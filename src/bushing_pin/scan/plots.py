@@ -54,19 +54,27 @@ def render_fit_png(
 
     fig = Figure(figsize=(13, 5.5), dpi=110)
     ax = fig.add_subplot(1, 2, 1, projection="3d")
-    ax.scatter(*(sub.T * 1e3), c=colour, s=1.0, cmap="viridis")
+    sc3 = ax.scatter(*(sub.T * 1e3), c=colour, s=1.0, cmap="viridis", label="scanned points")
     s_lo, s_hi = float(s.min()), float(s.max())
     span = s_hi - s_lo
     ss = np.linspace(s_lo - 0.1 * span, s_hi + 0.1 * span, 12)
     tt = np.linspace(-np.pi, np.pi, 37)
-    for t in tt[::3]:
+    for i, t in enumerate(tt[::3]):
         line = p + np.outer(ss, d) + R * (np.cos(t) * e1 + np.sin(t) * e2)
-        ax.plot(*(line.T * 1e3), color="tab:red", lw=0.4, alpha=0.5)
+        ax.plot(*(line.T * 1e3), color="tab:red", lw=0.4, alpha=0.5, label="fitted cylinder" if i == 0 else None)
     for sv in ss[::2]:
         ring = p + sv * d + R * (np.outer(np.cos(tt), e1) + np.outer(np.sin(tt), e2))
         ax.plot(*(ring.T * 1e3), color="tab:red", lw=0.4, alpha=0.5)
     axis = p + np.outer([ss[0], ss[-1]], d)
     ax.plot(*(axis.T * 1e3), color="k", lw=1.2, label="fitted axis")
+    # equal scale on the three axes, so the cylinder looks round
+    lo, hi = sub.min(axis=0) * 1e3, sub.max(axis=0) * 1e3
+    half = 0.5 * max(float(np.max(hi - lo)), 2e3 * R)
+    for setter, mid in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), 0.5 * (lo + hi)):
+        setter(mid - half, mid + half)
+    ax.set_box_aspect((1.0, 1.0, 1.0))
+    if profile is not None:
+        fig.colorbar(sc3, ax=ax, label="profile index", shrink=0.6, pad=0.1)
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")
     ax.set_zlabel("z (mm)")

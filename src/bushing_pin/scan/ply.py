@@ -124,10 +124,20 @@ def _from_columns(names: list[str], data: np.ndarray, source: str) -> PointCloud
     bad = np.flatnonzero(~np.isfinite(pts).all(axis=1))
     if len(bad):
         raise MalformedFile(f"{source}: point {int(bad[0])} is not finite: {pts[bad[0]].tolist()}")
-    profile = data[:, col["profile"]].astype(int) if "profile" in col else None
+    profile = None
+    if "profile" in col:
+        raw = data[:, col["profile"]].astype(float)
+        bad = np.flatnonzero(~np.isfinite(raw) | (raw != np.round(raw)) | (np.abs(raw) > 2**31 - 1))
+        if len(bad):
+            raise MalformedFile(f"{source}: point {int(bad[0])}: profile {raw[bad[0]]!r} is not an integer index")
+        profile = raw.astype(int)
     dirs = None
     if all(k in col for k in ("vx", "vy", "vz")):
         dirs = data[:, [col["vx"], col["vy"], col["vz"]]].astype(float)
+        bad = np.flatnonzero(~np.isfinite(dirs).all(axis=1) | (np.linalg.norm(dirs, axis=1) < 1e-12))
+        if len(bad):
+            raise MalformedFile(f"{source}: point {int(bad[0])}: ray direction {dirs[bad[0]].tolist()} is not a "
+                                "finite non-zero vector")
     return PointCloud(pts, profile, dirs)
 
 

@@ -78,6 +78,20 @@ class ScanPlan:
         if self.scanner not in SCANNER_FRAMES:
             raise InvalidParameter(f"scanner must be one of {SCANNER_FRAMES}, got {self.scanner!r}")
 
+    @classmethod
+    def for_scanner(cls, scanner: str, **changes: object) -> ScanPlan:
+        """The default plan of a scanner frame, with ``changes`` applied.
+
+        ``lower_scanner``: the paper's sweep (the class defaults). ``upper_scanner`` rides
+        ``d7 + hook_telescope`` ahead of the hook along the boom, so the paper's start in front of
+        the tip is out of reach; its sweep starts over the body (``s_start = 0``) with
+        ``hook_telescope = 0.5`` m (39 effective profiles with the paper's profiler).
+        """
+        if scanner not in SCANNER_FRAMES:
+            raise InvalidParameter(f"scanner must be one of {SCANNER_FRAMES}, got {scanner!r}")
+        base = {"scanner": scanner, **({"s_start": 0.0, "hook_telescope": 0.5} if scanner == "upper_scanner" else {})}
+        return cls(**{**base, **changes})
+
     @property
     def travel(self) -> float:
         """Boom travel of the whole sweep (m)."""

@@ -84,13 +84,14 @@ class Table1Report:
     def text(self) -> str:
         """Human table (mm, deg)."""
         head = (f"{'':26s} {'m':>8s} {'n':>8s} {'l':>8s} {'x0 (mm)':>11s} {'y0 (mm)':>11s} {'z0 (mm)':>11s} "
-                f"{'R (m)':>8s} {'B (deg)':>9s} {'B printed':>9s} {'to model axis (mm)':>19s}")
+                f"{'R (mm)':>9s} {'B (deg)':>9s} {'B printed':>9s} {'to model axis (mm)':>19s}")
         lines = [head, "-" * len(head)]
         for r in self.rows:
             printed = "" if r.printed_offset_angle_deg is None else f"{r.printed_offset_angle_deg:.5f}"
             lines.append(f"{r.label:26s} {r.direction[0]:8.5f} {r.direction[1]:8.5f} {r.direction[2]:8.5f} "
                          f"{r.point[0] * 1e3:11.5f} {r.point[1] * 1e3:11.5f} {r.point[2] * 1e3:11.5f} "
-                         f"{r.radius:8.5f} {r.offset_angle_deg:9.5f} {printed:>9s} {r.point_to_model_axis * 1e3:19.4f}")
+                         f"{r.radius * 1e3:9.3f} {r.offset_angle_deg:9.5f} {printed:>9s} "
+                         f"{r.point_to_model_axis * 1e3:19.4f}")
         s = self.scan
         lines.append("")
         lines.append(f"scan: {s.n_profiles} profiles, {s.n_effective} effective, {len(s.points)} points "
