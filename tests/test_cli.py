@@ -91,3 +91,13 @@ def test_default_urdf_untouched_by_failed_run():
     before = default_urdf_path().read_bytes()
     assert main(["urdf", "--set", "h1=-1"]) == 2
     assert default_urdf_path().read_bytes() == before
+
+
+def test_closed_pipe_is_quiet():
+    """A reader that closes the pipe early (`| head`) gets no traceback from us."""
+    proc = subprocess.Popen([sys.executable, "-m", "bushing_pin", "info"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    proc.stdout.close()  # closed before the child (still importing) writes anything
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 1, err
+    assert b"Traceback" not in err and b"BrokenPipeError" not in err
