@@ -5,7 +5,8 @@ identification Jacobian (:mod:`.chain`, :mod:`.residuals`), identifiability
 (:mod:`.regressor`), the true-robot simulator (:mod:`.simulate`), campaign CSV
 files (:mod:`.csvio`), identification (:mod:`.identify`), validation against
 the Cramer-Rao floor (:mod:`.validate`), pose selection (:mod:`.poses`),
-calibrated URDF export (:mod:`.export`) and plots (:mod:`.plots`).
+calibrated URDF export (:mod:`.export`), plots (:mod:`.plots`) and the hook landing on the
+hoisting holes, nominal vs calibrated (:mod:`.landing`).
 """
 
 from bushing_pin.calibration.campaign import Campaign
@@ -13,6 +14,7 @@ from bushing_pin.calibration.chain import Chain
 from bushing_pin.calibration.csvio import read_campaign, write_campaign
 from bushing_pin.calibration.export import calibrated_urdf, write_calibrated_urdf
 from bushing_pin.calibration.identify import CalibrationResult, FitOptions, identify
+from bushing_pin.calibration.landing import Landing, LandingReport, LandingSummary, hook_landing
 from bushing_pin.calibration.params import ParameterLayout
 from bushing_pin.calibration.poses import Observability, Selection, candidate_set, observability, select_poses
 from bushing_pin.calibration.regressor import Identifiability, identifiability, theoretical_base_count
@@ -26,6 +28,9 @@ __all__ = [
     "Chain",
     "FitOptions",
     "Identifiability",
+    "Landing",
+    "LandingReport",
+    "LandingSummary",
     "Noise",
     "Observability",
     "ParameterLayout",
@@ -36,6 +41,7 @@ __all__ = [
     "calibrated_urdf",
     "candidate_set",
     "cramer_rao_rms",
+    "hook_landing",
     "identifiability",
     "identify",
     "measure",

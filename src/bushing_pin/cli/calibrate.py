@@ -16,7 +16,6 @@ import numpy as np
 from tqdm import tqdm
 
 from bushing_pin.calibration.campaign import Campaign
-from bushing_pin.calibration.chain import Chain
 from bushing_pin.calibration.csvio import read_campaign, write_campaign, write_configurations
 from bushing_pin.calibration.export import ROOT_LINK, calibrated_urdf
 from bushing_pin.calibration.identify import LOSSES, FitOptions, identify
@@ -34,7 +33,8 @@ from bushing_pin.calibration.residuals import Noise
 from bushing_pin.calibration.simulate import Spreads, cycle_pairs, measure, true_robot
 from bushing_pin.calibration.validate import validate
 from bushing_pin.cli._args import check_outputs, nonneg_float, pos_float, pos_int, seed
-from bushing_pin.cli._common import add_urdf_option, load_manipulator
+from bushing_pin.cli._calibrate_landing import chain_from_args, noise_from_args, run_landing
+from bushing_pin.cli._common import add_urdf_option
 from bushing_pin.errors import InvalidParameter, MalformedFile
 from bushing_pin.io import atomic_write_bytes, atomic_write_json, atomic_write_text
 from bushing_pin.model import TOOL_FRAME
@@ -47,6 +47,8 @@ EXAMPLES = """examples:
   bushing-pin calibrate poses --measurement position --candidates 2000 --n 30 -o poses.csv
   bushing-pin calibrate simulate --configurations poses.csv --seed 1 -o selected_campaign.csv
   bushing-pin calibrate fit selected_campaign.csv --held-out held_out.csv
+  bushing-pin calibrate landing --seed 1
+  bushing-pin calibrate landing --campaign campaign.csv --true-urdf true.urdf --json
 """
 
 
@@ -127,14 +129,29 @@ def register(sub: argparse._SubParsersAction) -> None:
     _common(q)
     q.set_defaults(func=run_poses)
 
-
-def _chain(args: argparse.Namespace):
-    arm = load_manipulator(args)
-    return arm, Chain.from_manipulator(arm, args.frame)
-
-
-def _noise(args: argparse.Namespace) -> Noise:
-    return Noise(sigma=args.sigma, sigma_rot=args.sigma_rot)
+    g = csub.add_parser("landing", help="does the hook meet the hoisting hole? nominal vs calibrated IK on the true "
+                        "robot", description="Calibrate, then aim both hooks at the bushing's hoisting holes (given "
+                        "in the measurement frame) with the nominal and the calibrated model, command the true robot "
+                        "and report where its hooks land, along the extraction line.", epilog=EXAMPLES,
+                        formatter_class=fmt)
+    g.add_argument("--seed", type=seed, default=0, help="seed of the simulated true robot, poses and noise (as "
+                   "calibrate simulate)")
+    g.add_argument("--measurement", choices=("position", "pose"), default="position", help="simulated campaign type")
+    g.add_argument("--poses", type=pos_int, default=50, help="simulated training configurations (default 50)")
+    g.add_argument("--campaign", type=Path, default=None, help="use this campaign CSV instead of simulating "
+                   "(needs --true-urdf)")
+    g.add_argument("--true-urdf", type=Path, default=None, help="the true robot (URDF in the measurement frame, "
+                   "e.g. from calibrate simulate --true-urdf)")
+    g.add_argument("--positions", type=pos_int, default=5,
+                   help="hole positions from installed (0) to extracted (-insertion depth) (default 5)")
+    g.add_argument("--bushing-point", type=float, nargs=3, default=None, metavar=("X", "Y", "Z"),
+                   help="bushing axis point in the measurement frame, m (default Table 1)")
+    g.add_argument("--bushing-direction", type=float, nargs=3, default=None, metavar=("BX", "BY", "BZ"),
+                   help="bushing axis direction (tip -> transformer) in the measurement frame (default Table 1)")
+    g.add_argument("--report", type=Path, default=None, help="JSON report to write (SI units)")
+    g.add_argument("--json", action="store_true", help="print the report as JSON (SI)")
+    _common(g)
+    g.set_defaults(func=run_landing)
 
 
 def run_simulate(args: argparse.Namespace) -> int:
@@ -143,7 +160,7 @@ def run_simulate(args: argparse.Namespace) -> int:
                    ("--true-urdf", args.true_urdf, (".urdf",)), ("--truth", args.truth, (".json",))])
     if not 0 <= args.outliers < 0.5:
         raise InvalidParameter(f"--outliers must be in [0, 0.5), got {args.outliers}")
-    arm, chain = _chain(args)
+    arm, chain = chain_from_args(args)
     spreads = Spreads(placement_m=args.spread_m, placement_rad=args.spread_rad, offset_m=args.spread_m,
                       offset_rad=args.spread_rad, base_m=args.frame_spread_m, base_rad=args.frame_spread_rad,
                       tool_m=args.frame_spread_m, tool_rad=args.frame_spread_rad)
@@ -159,7 +176,7 @@ def run_simulate(args: argparse.Namespace) -> int:
                 raise InvalidParameter(f"{args.configurations}: data row {k + 1}: {exc}") from None
     else:
         Q = arm.random_configuration(rng, args.poses)
-    noise = _noise(args)
+    noise = noise_from_args(args)
     chunks = range(0, len(Q), 2000)
     parts = []
     for start in tqdm(chunks, desc="measuring", unit="chunk", file=sys.stderr,
@@ -222,12 +239,12 @@ def run_fit(args: argparse.Namespace) -> int:
                    ("--plot", args.plot, (".png",))])
     if args.plot is not None and args.held_out is None:
         raise InvalidParameter("--plot needs --held-out (the plot shows held-out errors)")
-    arm, chain = _chain(args)
+    arm, chain = chain_from_args(args)
     campaign = read_campaign(args.measurements, arm.joint_names, args.frame)
     if isinstance(campaign, np.ndarray):
         raise MalformedFile(f"{args.measurements}: has configurations only; a campaign needs x,y,z "
                             "(position), x,y,z,qx,qy,qz,qw (pose) or i,j,distance (distance) columns")
-    noise = _noise(args)
+    noise = noise_from_args(args)
     options = FitOptions(loss=args.loss, f_scale=args.f_scale)
     result = identify(chain, campaign, noise, options)
     report = {"campaign": {"file": str(args.measurements), **campaign.to_dict()}, **result.to_dict()}
@@ -298,9 +315,9 @@ def run_poses(args: argparse.Namespace) -> int:
     if max(args.n, args.compare) > args.candidates:
         raise InvalidParameter(f"--n ({args.n}) and --compare ({args.compare}) must be <= --candidates "
                                f"({args.candidates})")
-    arm, chain = _chain(args)
+    arm, chain = chain_from_args(args)
     rng = np.random.default_rng(args.seed)
-    noise = _noise(args)
+    noise = noise_from_args(args)
     Qc = arm.random_configuration(rng, args.candidates)
     pairs = cycle_pairs(len(Qc), rng) if args.measurement == "distance" else None
     if args.measurement == "distance":  # more candidate pairs than configurations: add a second cycle
