@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pinocchio as pin
 import pytest
 
+from bushing_pin.errors import InvalidParameter
 from bushing_pin.ik import NumericIk, NumericIkOptions, solve, solve_batch, solve_numeric
 from bushing_pin.model import Manipulator
 
@@ -131,3 +134,14 @@ def test_direction_error_is_the_rotation_onto_the_target(rng):
         phi = T.T @ np.array(e)  # phi is normal to b, so the tangent basis holds it whole
         np.testing.assert_allclose(pin.exp3(phi) @ b, bt, atol=1e-10)
         assert ang == pytest.approx(np.arccos(np.clip(b @ bt, -1, 1)), abs=1e-7)
+
+
+@pytest.mark.parametrize(
+    ("rotation", "words"),
+    [(np.zeros(4), "shape (4,)"), (np.full((3, 3), np.nan), "NaN"), (2 * np.eye(3), "not a rotation"),
+     (pin.utils.rotate("z", 0.3), "y axis")],
+)
+def test_numeric_rejects_a_bad_rotation_target(arm, rotation, words):
+    """A 6-D target must be a rotation matrix whose y axis is the given boom direction (here (0, 1, 0))."""
+    with pytest.raises(InvalidParameter, match=re.escape(words)):
+        solve_numeric(arm, [0.0, 2.0, 2.0], [0.0, 1.0, 0.0], rotation=rotation)

@@ -67,3 +67,32 @@ def test_view_duration_option_rejects_nonsense():
     res = subprocess.run([sys.executable, "-m", "bushing_pin", "view", "--no-workflow", "--duration", "-1"],
                          capture_output=True, text=True, timeout=60)
     assert res.returncode == 2 and "--duration" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_view_refuses_a_colliding_plan(capsys):
+    """Like ``simulate``: a plan closer than the margin is one line on stderr, exit 2, and no server is started.
+
+    The default plan's certified minimum clearance is about 20 mm (turret / porcelain at the flange gap), so a
+    60 mm margin must be refused.
+    """
+    from bushing_pin.cli import main
+
+    assert main(["view", "--margin", "0.06", "--duration", "1"]) == 2
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in captured.err
+    assert "come closer than the margin" in lines[0] and "margin 60.0 mm" in lines[0]
+    assert "meshcat server" not in captured.out  # refused before any server was started
+
+
+def test_view_shows_a_colliding_plan_only_when_allowed():
+    proc = subprocess.run([sys.executable, "-m", "bushing_pin", "view", "--margin", "0.06", "--allow-collision",
+                           "--duration", "0.5"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "warning: showing a plan that collides" in proc.stderr and "Traceback" not in proc.stderr
+    m = re.search(r"meshcat server pid (\d+)", proc.stdout)
+    assert m and "viewer stopped" in proc.stdout
+    deadline = time.monotonic() + 5
+    while _alive(int(m.group(1))) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not _alive(int(m.group(1))), "the meshcat server outlived the viewer"

@@ -35,7 +35,7 @@ def test_distances_match_coal_directly(arm, checker, rng):
                 assert d[k] <= 1e-6
 
 
-def test_pairs(checker):
+def test_pairs(arm, checker):
     names = checker.names
     pairs = {(names[a], names[b]) for a, b in checker.pairs}
     joint = dict(zip(names, checker.joint_of))
@@ -49,8 +49,16 @@ def test_pairs(checker):
     assert ("hook_telescope_rod_0", "wall_left") in pairs
     assert ("longitudinal_carriage_0", "lift_frame_0") in pairs  # non-adjacent robot links
     assert all(r for *_, r in checker.excluded)
-    # the fixed chassis stands clear of the hall (checked once): 0.25 m above the floor
-    assert min(checker.static_clearance.values()) == pytest.approx(0.25, abs=1e-6)
+    # the fixed chassis stands clear of the hall (checked once); reference: the box faces, by hand
+    chassis = checker.geom_model.geometryObjects[names.index("base_link_0")]
+    assert isinstance(chassis.geometry, coal.Box) and np.allclose(chassis.placement.rotation, np.eye(3))
+    lo = chassis.placement.translation - chassis.geometry.halfSide
+    hi = chassis.placement.translation + chassis.geometry.halfSide
+    floor_top = checker.scene.floor_z(float(arm.frame_placement(arm.neutral(), "ground").translation[2]))
+    assert checker.static_clearance["base_link_0 vs floor"] == pytest.approx(lo[2] - floor_top, abs=1e-6)
+    assert checker.static_clearance["base_link_0 vs wall_left"] == pytest.approx(checker.scene.wall.y - hi[1],
+                                                                                 abs=1e-6)
+    assert min(checker.static_clearance.values()) > 0
 
 
 def test_closed_state_is_clear(arm, checker):

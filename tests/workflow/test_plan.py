@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -35,6 +37,7 @@ def test_limits_everywhere(replacement, clear_arm):
     assert np.all(q >= clear_arm.lower - 1e-9) and np.all(q <= clear_arm.upper + 1e-9)
     assert plan.max_joint_speed_ratio <= 1 + 1e-9
     assert plan.max_hook_speed_loaded <= max(plan.settings.carry_speed, plan.settings.hook_speed) * (1 + 1e-3)
+    assert 0 < plan.max_hook_speed_lines <= plan.settings.hook_speed * (1 + 1e-3)
 
 
 def test_hook_lands_on_the_fitted_target_and_extracts_along_the_axis(replacement, clear_arm, screw_model):
@@ -53,9 +56,13 @@ def test_hook_lands_on_the_fitted_target_and_extracts_along_the_axis(replacement
     np.testing.assert_allclose(d - np.outer(d @ fitted.direction, fitted.direction), 0.0, atol=1e-6)
     v = np.linalg.norm(np.diff(pe, axis=0), axis=1) / np.diff(ext.t)
     assert v.max() <= plan.settings.hook_speed * (1 + 1e-3)
-    # the scan found the axis well: the true hook target is within a few mm
-    assert np.linalg.norm(p[0] - replacement.plan.fitted.hook_target("lower")) < 1e-6
     assert replacement.axis_error_deg < 0.05
+
+
+def test_hook_meets_the_true_hole(replacement, scene, screw_model):
+    """The plan is built from the scan's fit; the hook must still meet the *true* hoisting hole (1 mm)."""
+    _, p = screw_model.fk_batch(replacement.plan.keyframes.hook[None, :])
+    assert np.linalg.norm(p[0] - scene.bushing.hook_target("lower")) < 1e-3
 
 
 def test_reinstallation_returns_along_the_recorded_line(replacement):
@@ -109,3 +116,30 @@ def test_load_compensation_keeps_the_loaded_hook_on_the_recorded_line(replacemen
     _, p0 = screw_model.fk_batch(ext.q[:1])
     np.testing.assert_allclose(p0[0] + sag(ext.q[0]), fitted.hook_target("lower"), atol=1e-6)
     assert any(s.label.startswith("take the load") for s in plan.segments)
+    json.dumps(plan.to_dict(), allow_nan=False)  # an unchecked plan is still strict JSON (no NaN)
+
+
+def test_hook_up_falls_back_to_the_nearest_feasible_boom_length(scene):
+    """An arm 50 mm taller (h5 = 1.65 m) cannot hook up at boom_translation = 1.7 m (the lift would go below 0);
+    the workflow takes the feasible value nearest to it, which still leaves the extraction travel."""
+    from bushing_pin.dimensions import ManipulatorSpec
+    from bushing_pin.errors import Unreachable
+    from bushing_pin.ik import solve
+    from bushing_pin.model import TOOL_FRAME
+
+    arm = Manipulator.from_spec(ManipulatorSpec().with_overrides(["h5=1.65"]))
+    b = scene.bushing
+    hook7 = b.hook_spacing - arm.dimensions().d7
+    target = b.hook_target("lower")
+    with pytest.raises(Unreachable, match="vertical_lift"):
+        solve(arm, target, b.direction, fix={"hook_telescope": hook7, "boom_translation": 1.7})
+    wf = Workflow(arm, scene, arm.neutral(), arm.neutral())
+    wf.frames["scan_end"] = arm.neutral()
+    q = wf._hook_up(target, b.direction, hook7)
+    j6 = arm.joint_index("boom_translation")
+    assert q[j6] < wf.settings.boom_at_hook
+    assert q[j6] - arm.lower[j6] >= b.insertion_depth + wf.settings.retract  # room for extraction + retract
+    np.testing.assert_allclose(arm.frame_placement(q, TOOL_FRAME).translation, target, atol=1e-9)
+    # and it is the nearest feasible value: 0.1 mm longer is out of reach
+    with pytest.raises(Unreachable):
+        solve(arm, target, b.direction, fix={"hook_telescope": hook7, "boom_translation": float(q[j6]) + 1e-4})

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bushing_pin.errors import MalformedFile
+from bushing_pin.errors import InvalidParameter, MalformedFile
 from bushing_pin.scene import Bushing, load_scene
 from bushing_pin.scene.bushing import TABLE1_MODEL_DIRECTION, TABLE1_MODEL_POINT, TABLE1_MODEL_RADIUS
 from bushing_pin.scene.hall import Box, Cylinder
@@ -77,3 +77,17 @@ def test_bad_files_name_key_and_line(tmp_path, text, needle):
 def test_missing_file(tmp_path):
     with pytest.raises(MalformedFile, match="cannot read scene file"):
         load_scene(tmp_path / "nope.yaml")
+
+
+def test_wall_opening_outside_the_wall_is_refused_at_load(tmp_path):
+    f = tmp_path / "narrow.yaml"
+    f.write_text("wall:\n  x_range: [2.0, 5.0]\n", encoding="utf-8")  # the axis crosses the wall near x = 1.2 m
+    with pytest.raises(MalformedFile, match="wall opening"):
+        load_scene(f)
+
+
+def test_floor_at_ground_needs_the_ground_frame():
+    scene = load_scene()
+    with pytest.raises(InvalidParameter, match="no such frame"):
+        scene.floor_z(None)
+    assert scene.floor_z(-0.5) == -0.5

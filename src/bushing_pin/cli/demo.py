@@ -23,14 +23,20 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from bushing_pin.cli._args import seed
 from bushing_pin.errors import BushingPinError, InvalidParameter
 from bushing_pin.io import atomic_write_bytes, atomic_write_json, atomic_write_text
 from bushing_pin.model import TOOL_FRAME, Manipulator
+from bushing_pin.scene import Scene, load_scene
 
 EXAMPLES = """examples:
   bushing-pin demo                      # everything, into report/
   bushing-pin demo --out /tmp/run1 --seed 3
-  bushing-pin demo --quick --no-progress --urdf arm.urdf   # reduced sizes, given URDF (no regeneration)
+  bushing-pin urdf -o arm.urdf && bushing-pin demo --quick --no-progress --urdf arm.urdf --out /tmp/run2
+                                        # reduced sizes, a given URDF (no regeneration)
+
+An input error (missing --urdf, bad --scene, --out whose parent folder does not
+exist) is one line on stderr with exit status 2 before anything is written.
 """
 
 
@@ -38,11 +44,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``demo`` subcommand."""
     p = sub.add_parser("demo", help="the main job: calibrate, scan, IK, load, plan + collision check, report folder",
                        description=__doc__, epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--out", type=Path, default=Path("report"), help="report folder (default report/)")
+    p.add_argument("--out", type=Path, default=Path("report"),
+                   help="report folder, created if missing (its parent must exist; default report/)")
     p.add_argument("--urdf", type=Path, default=None,
                    help="use this URDF instead of regenerating urdf/bushing_manipulator.urdf from the xacro")
     p.add_argument("--scene", type=Path, default=None, help="scene YAML (default: the packaged one)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the true robot, the noise and the scan")
+    p.add_argument("--seed", type=seed, default=0,
+                   help="seed of the true robot, the noise and the scan, integer >= 0 (default 0)")
     p.add_argument("--quick", action="store_true", help="reduced sizes (smoke test): fewer poses and frames")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=run)
@@ -53,7 +61,7 @@ class _Context:
     args: argparse.Namespace
     out: Path
     arm: Manipulator | None = None
-    scene: object = None
+    scene: Scene | None = None
     fit: object = None
     fitted: object = None
     scan: object = None
@@ -113,9 +121,8 @@ def _step_calibration(ctx: _Context) -> dict:
 def _step_scan(ctx: _Context) -> dict:
     from bushing_pin.scan import ProfilerSettings, fit_cylinder, fitted_bushing, scan_bushing
     from bushing_pin.scan.plots import render_fit_png
-    from bushing_pin.scene import axis_angle_deg, load_scene
+    from bushing_pin.scene import axis_angle_deg
 
-    ctx.scene = load_scene(ctx.args.scene)
     truth = ctx.scene.bushing
     ctx.scan = scan_bushing(ctx.arm, truth, ProfilerSettings.paper(sigma=0.0005), rng=ctx.args.seed)
     ctx.fit = fit_cylinder(ctx.scan.points, directions=ctx.scan.directions, reference_direction=truth.direction)
@@ -145,8 +152,7 @@ def _step_load(ctx: _Context) -> dict:
     loads = [LoadCase.from_ratio(r) for r in ("1:1", "2:1")]
     reports = [repeatability(arm, lc, stiffness, path) for lc in loads]
     # the compensation uses the real weight (no FEA safety factor), shared equally by the two hooks
-    wrenches = LoadCase.from_ratio("1:1", mass=ctx.scene.bushing.mass if ctx.scene else 1700.0,
-                                   safety_factor=1.0).wrenches()
+    wrenches = LoadCase.from_ratio("1:1", mass=ctx.scene.bushing.mass, safety_factor=1.0).wrenches()
     ctx.deflection = lambda q: stiffness.deflection(arm, q, wrenches)[0, :3]
     png = ctx.write("repeatability.png", repeatability_png(reports))
     return {"reports": [_trim(r.to_dict()) for r in reports], "figure": png,
@@ -232,11 +238,20 @@ def _trim(d: dict) -> dict:
 def run(args: argparse.Namespace) -> int:
     """Run every step, write the report folder; returns 1 if a step failed."""
     out = args.out
+    # inputs and the output folder are checked before any step: a bad one is one line, exit 2, nothing written
+    if args.urdf is not None and not Path(args.urdf).is_file():
+        raise InvalidParameter(f"--urdf {args.urdf} does not exist")
+    scene = load_scene(args.scene)
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():
+        raise InvalidParameter(f"--out {out}: its parent folder {parent} does not exist")
+    if out.exists() and not out.is_dir():
+        raise InvalidParameter(f"--out {out} is a file, expected a folder")
     try:
-        out.mkdir(parents=True, exist_ok=True)
+        out.mkdir(exist_ok=True)
     except OSError as exc:
         raise InvalidParameter(f"cannot create the report folder {out}: {exc}") from exc
-    ctx = _Context(args, out)
+    ctx = _Context(args, out, scene=scene)
     summary: dict = {"report_folder": str(out), "seed": args.seed, "quick": bool(args.quick), "steps": {}}
     failed = False
     t_start = time.perf_counter()

@@ -10,7 +10,7 @@ import numpy as np
 
 from bushing_pin.cli._common import add_urdf_option, load_manipulator
 from bushing_pin.dimensions import parse_assignment
-from bushing_pin.errors import ConvergenceError
+from bushing_pin.errors import ConvergenceError, InvalidParameter
 from bushing_pin.ik import POLICIES, solve, solve_numeric
 from bushing_pin.model import TOOL_FRAME
 
@@ -53,8 +53,16 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Solve and print."""
+    fix: dict[str, float] = {}
+    for text in args.fix:
+        name, value = parse_assignment(text)
+        if name in fix:
+            raise InvalidParameter(f"--fix {name} is given twice ({fix[name]:g} and {value:g}); give each joint once")
+        fix[name] = value
+    if args.numeric and (args.weights is not None or args.policy is not None):
+        raise InvalidParameter("--weights and --policy choose among the closed-form solutions; the numeric IK "
+                               "(--numeric) takes --near as its start and posture instead")
     arm = load_manipulator(args)
-    fix = dict(parse_assignment(text) for text in args.fix)
     if args.numeric:
         res = solve_numeric(arm, args.position, args.direction, fix=fix, posture=args.near, q0=args.near)
         if not res.converged:

@@ -7,8 +7,8 @@ import json
 import sys
 from pathlib import Path
 
+from bushing_pin.cli._args import check_outputs, nonneg_float, pos_float, seed
 from bushing_pin.cli._common import add_urdf_option, load_manipulator
-from bushing_pin.errors import InvalidParameter
 from bushing_pin.io import atomic_write_text
 from bushing_pin.scene import load_scene
 from bushing_pin.workflow.pipeline import ReplacementRun, run_replacement
@@ -17,8 +17,14 @@ from bushing_pin.workflow.states import WorkflowSettings
 EXAMPLES = """examples:
   bushing-pin simulate                             # plan + collision check, table per state
   bushing-pin simulate --html workflow.html        # also write the animated, self-contained page
-  bushing-pin simulate --json --hook-speed 0.01 --margin 0.02
-  bushing-pin simulate --scene my_hall.yaml --allow-collision --html refused.html
+  bushing-pin simulate --json --hook-speed 0.01 --margin 0.01
+  bushing-pin simulate --margin 0.06 --allow-collision --html refused.html   # a plan that breaks the margin
+
+A colliding plan (any two bodies closer than --margin) is refused: one line on
+stderr naming the bodies, the state, the segment and the time, exit status 2.
+With --allow-collision it is reported, still written, and the exit status is 1.
+--scene takes a YAML file holding only the keys it changes, e.g. "wall: {y: 4.5}"
+(see src/bushing_pin/scene/default_scene.yaml for every key).
 """
 
 
@@ -27,25 +33,26 @@ def add_plan_options(p: argparse.ArgumentParser) -> None:
     add_urdf_option(p)
     p.add_argument("--scene", type=Path, default=None,
                    help="scene YAML (m, base frame; default: the packaged default_scene.yaml)")
-    p.add_argument("--hook-speed", type=float, default=WorkflowSettings.hook_speed,
-                   help="hook speed limit under load, m/s (default %(default)s)")
-    p.add_argument("--margin", type=float, default=0.005,
+    p.add_argument("--hook-speed", type=pos_float, default=WorkflowSettings.hook_speed,
+                   help="hook speed limit under load (extraction, insertion, set-down), m/s (default %(default)s)")
+    p.add_argument("--margin", type=nonneg_float, default=0.005,
                    help="required clearance between any two bodies, m (default %(default)s)")
-    p.add_argument("--noise", type=float, default=0.0005,
+    p.add_argument("--noise", type=nonneg_float, default=0.0005,
                    help="profiler range noise (1 sigma), m (default %(default)s)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the scan noise (default %(default)s)")
-    p.add_argument("--frame-dt", type=float, default=1.0,
+    p.add_argument("--seed", type=seed, default=0, help="seed of the scan noise, integer >= 0 (default %(default)s)")
+    p.add_argument("--frame-dt", type=pos_float, default=1.0,
                    help="plan time per animation frame, s (30 frames/s; default %(default)s)")
-    p.add_argument("--allow-collision", action="store_true",
+    p.add_argument("--allow-collision", "--allow-collisions", dest="allow_collision", action="store_true",
                    help="do not refuse a colliding plan: report the collision and still show/write it")
 
 
 def plan_from_args(args: argparse.Namespace, progress=None) -> tuple:
-    """(arm, scene, run) from the parsed options."""
-    if not args.frame_dt > 0:
-        raise InvalidParameter(f"--frame-dt = {args.frame_dt} must be > 0 s")
-    if not args.noise >= 0:
-        raise InvalidParameter(f"--noise = {args.noise} must be >= 0 m")
+    """``(arm, scene, run)`` from the parsed options.
+
+    Raises:
+        CollisionError: the plan collides and ``--allow-collision`` was not given.
+        MalformedFile: a bad scene file.
+    """
     arm = load_manipulator(args)
     scene = load_scene(args.scene)
     settings = WorkflowSettings(hook_speed=args.hook_speed)
@@ -59,7 +66,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("simulate", help="plan and collision-check the replacement workflow; --html writes a page",
                        description=__doc__, epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_plan_options(p)
-    p.add_argument("--html", type=Path, default=None, help="write the animated static page to this file")
+    p.add_argument("--html", type=Path, default=None,
+                   help="write the animated static page to this file (its folder must exist)")
     p.add_argument("--json", action="store_true", help="print the plan summary as JSON (SI units)")
     p.set_defaults(func=run)
 
@@ -76,7 +84,9 @@ def table(run: ReplacementRun) -> str:
         lines.append(f"{s.state:15s} {s.duration:8.1f} {clear}  {pair}")
     lines.append(f"total {plan.duration:.1f} s; margin {plan.margin * 1e3:.1f} mm; largest certified point step "
                  f"{plan.max_point_step * 1e3:.1f} mm; joint speed <= {plan.max_joint_speed_ratio:.3f} x limit; "
-                 f"loaded hook speed <= {plan.max_hook_speed_loaded * 1e3:.1f} mm/s")
+                 f"loaded hook on its lines <= {plan.max_hook_speed_lines * 1e3:.1f} mm/s "
+                 f"(limit {plan.settings.hook_speed * 1e3:.1f}), while carried <= "
+                 f"{plan.max_hook_speed_loaded * 1e3:.1f} mm/s (limit {plan.settings.carry_speed * 1e3:.1f})")
     lines.append(f"after the coarse positioning the nearest boom body is {plan.boom_clearance_at_scan * 1e3:.0f} mm "
                  "from the porcelain (paper: about 0.5 m lateral distance)")
     if plan.refused:
@@ -86,6 +96,7 @@ def table(run: ReplacementRun) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Plan, check, print, optionally write the page."""
+    check_outputs([("--html", args.html, (".html", ".htm"))])  # before any work: a bad path writes nothing
     arm, scene, result = plan_from_args(args)
     if args.html is not None:
         from bushing_pin.viz import static_page

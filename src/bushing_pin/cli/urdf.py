@@ -40,8 +40,13 @@ def run(args: argparse.Namespace) -> int:
     spec = ManipulatorSpec().with_overrides(args.assignments)
     target = args.output or default_urdf_path()
     if args.check:
+        again = "bushing-pin urdf" + ("" if args.output is None else f" -o {target}") + "".join(
+            f" --set {a}" for a in args.assignments)
+        if not Path(target).is_file():
+            print(f"{target} does not exist: run `{again}` to write it", file=sys.stderr)
+            return 1
         if is_stale(target, spec):
-            print(f"{target} is stale: run `bushing-pin urdf` to regenerate it", file=sys.stderr)
+            print(f"{target} is stale: run `{again}` to regenerate it", file=sys.stderr)
             return 1
         print(f"{target} is up to date")
         return 0

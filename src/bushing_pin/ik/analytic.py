@@ -56,7 +56,9 @@ from bushing_pin.ik.geometry import (
     geometry_and_scratch,
     geometry_of,
 )
+from bushing_pin.ik.messages import deg as _deg
 from bushing_pin.ik.messages import direction_error, gap_error
+from bushing_pin.ik.messages import excess as _excess
 from bushing_pin.ik.redundancy import posture_cost, resolve
 from bushing_pin.ik.solution import IkSolution, Interval, rotation_angle
 from bushing_pin.ik.solution import new_interval as _new_interval
@@ -73,10 +75,6 @@ _atan2, _hypot, _cos, _sin, _remainder = math.atan2, math.hypot, math.cos, math.
 _array = np.array
 
 
-def _deg(x: float) -> str:
-    return f"{math.degrees(x):.4f} deg"
-
-
 def _policy(policy: str | None, near: np.ndarray | None) -> str:
     if policy is None:
         return "nearest" if near is not None else "middle"
@@ -85,10 +83,6 @@ def _policy(policy: str | None, near: np.ndarray | None) -> str:
     if policy == "nearest" and near is None:
         raise InvalidParameter("policy 'nearest' needs near=(7,) configuration")
     return policy
-
-
-def _excess(x: float, lo: float, hi: float) -> float:
-    return lo - x if x < lo else x - hi if x > hi else 0.0
 
 
 def angle_candidates(geo: ArmGeometry, b: np.ndarray, t4_free: float) -> list[tuple[int, float, float]]:

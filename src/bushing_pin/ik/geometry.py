@@ -195,5 +195,6 @@ def _build(arm: Manipulator) -> tuple[ArmGeometry, _Scratch]:
         if err > STRUCTURE_TOLERANCE:
             raise InvalidParameter(
                 f"{arm.source}: the model does not follow the closed form p = (t2, t1, H + t3) + Rz(t4)(-a7, -d5, 0)"
-                f" + L b, R = Rz(t4) Rx(t5) (error {err:.3g} at q = {q.round(3).tolist()}); use the numeric IK")
+                f" + L b, R = Rz(t4) Rx(t5) (deviation {err:.3g}, m or rotation-matrix entries, at q = "
+                f"{q.round(3).tolist()}); use the numeric IK (solve_numeric, `bushing-pin ik --numeric`)")
     return geo, scratch

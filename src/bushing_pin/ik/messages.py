@@ -25,11 +25,13 @@ from bushing_pin.ik.geometry import (
 _TWO_PI = 2.0 * math.pi
 
 
-def _deg(x: float) -> str:
+def deg(x: float) -> str:
+    """An angle (rad) for messages: ``"12.3456 deg"``."""
     return f"{math.degrees(x):.4f} deg"
 
 
-def _excess(x: float, lo: float, hi: float) -> float:
+def excess(x: float, lo: float, hi: float) -> float:
+    """How far ``x`` lies outside ``[lo, hi]`` (0 inside; same unit as ``x``)."""
     return lo - x if x < lo else x - hi if x > hi else 0.0
 
 
@@ -38,21 +40,21 @@ def direction_error(geo: ArmGeometry, b: list[float], raw: list[tuple], fix: dic
     lo, up, names = geo.lo, geo.up, geo.names
     parts, best = [], None
     for branch, t4, t5 in raw:
-        ex4 = min(_excess(t4 + m * _TWO_PI, lo[I_TURN], up[I_TURN]) for m in (-1, 0, 1))
-        ex5 = _excess(t5, lo[I_LUFF], up[I_LUFF])
+        ex4 = min(excess(t4 + m * _TWO_PI, lo[I_TURN], up[I_TURN]) for m in (-1, 0, 1))
+        ex5 = excess(t5, lo[I_LUFF], up[I_LUFF])
         why = []
         if ex5 > LIMIT_TOLERANCE:
             side = "lower" if t5 < lo[I_LUFF] else "upper"
             limit = lo[I_LUFF] if side == "lower" else up[I_LUFF]
-            why.append(f"luffing = {_deg(t5)}, {_deg(ex5)} beyond its {side} limit {_deg(limit)}")
+            why.append(f"luffing = {deg(t5)}, {deg(ex5)} beyond its {side} limit {deg(limit)}")
         if ex4 > LIMIT_TOLERANCE:
-            why.append(f"turntable = {_deg(t4)}, {_deg(ex4)} outside its limits "
-                       f"[{_deg(lo[I_TURN])}, {_deg(up[I_TURN])}]")
+            why.append(f"turntable = {deg(t4)}, {deg(ex4)} outside its limits "
+                       f"[{deg(lo[I_TURN])}, {deg(up[I_TURN])}]")
         if I_TURN in fix and abs(math.remainder(t4 - fix[I_TURN], _TWO_PI)) > ANGLE_TOLERANCE:
-            why.append(f"turntable = {_deg(t4)} but it is fixed at {_deg(fix[I_TURN])}")
+            why.append(f"turntable = {deg(t4)} but it is fixed at {deg(fix[I_TURN])}")
             ex4 = max(ex4, abs(math.remainder(t4 - fix[I_TURN], _TWO_PI)))
         if I_LUFF in fix and abs(t5 - fix[I_LUFF]) > ANGLE_TOLERANCE:
-            why.append(f"luffing = {_deg(t5)} but it is fixed at {_deg(fix[I_LUFF])}")
+            why.append(f"luffing = {deg(t5)} but it is fixed at {deg(fix[I_LUFF])}")
             ex5 = max(ex5, abs(t5 - fix[I_LUFF]))
         parts.append(f"branch {branch} needs " + " and ".join(why or ["nothing impossible"]))
         joints = tuple(n for n, e in ((names[I_TURN], ex4), (names[I_LUFF], ex5)) if e > LIMIT_TOLERANCE)

@@ -45,7 +45,7 @@ from scipy.linalg.lapack import dposv as _dposv
 from bushing_pin.ik.boxstep import null_space_step
 from bushing_pin.ik.direction import direction_task
 from bushing_pin.ik.solution import angle_between, rotation_angle
-from bushing_pin.ik.target import as_configuration, as_direction, as_fix, as_position
+from bushing_pin.ik.target import as_configuration, as_direction, as_fix, as_position, as_rotation
 from bushing_pin.model import TOOL_FRAME, Manipulator
 
 
@@ -382,7 +382,7 @@ def solve_numeric(arm: Manipulator, position: object, direction: object, *, q0: 
     fixd = as_fix(fix, arm.joint_names, arm.lower, arm.upper)
     q_start = None if q0 is None else as_configuration(q0, n, "q0")
     post = None if posture is None else as_configuration(posture, n, "posture")
-    R = None if rotation is None else np.asarray(rotation, dtype=float).reshape(3, 3)
+    R = None if rotation is None else as_rotation(rotation, b)
     solver = _solver_of(arm, options)
     return solver.solve(p, b, q0=q_start, fix=fixd, posture=post, rotation=R)
 

@@ -14,6 +14,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from bushing_pin.errors import InvalidParameter, UnknownName
+from bushing_pin.ik.solution import angle_between
 
 #: Smallest accepted norm of a boom direction before normalisation.
 MIN_DIRECTION_NORM = 1e-9
@@ -166,3 +167,23 @@ def as_batch(values: object, name: str) -> np.ndarray:
     if bad.any():
         raise InvalidParameter(f"{name} has NaN or inf in row {int(np.argmax(bad))}: {arr[np.argmax(bad)].tolist()}")
     return arr
+
+
+def as_rotation(rotation: object, b: np.ndarray) -> np.ndarray:
+    """A finite ``(3, 3)`` rotation matrix whose y axis is the unit boom direction ``b`` (InvalidParameter if not)."""
+    try:
+        R = np.asarray(rotation, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidParameter(f"rotation must be a (3, 3) rotation matrix, got {rotation!r}") from None
+    if R.shape != (3, 3):
+        raise InvalidParameter(f"rotation must be a (3, 3) rotation matrix, got shape {R.shape}")
+    if not np.all(np.isfinite(R)):
+        raise InvalidParameter(f"rotation has NaN or inf: {R.tolist()}")
+    off = float(np.abs(R.T @ R - np.eye(3)).max())
+    if off > 1e-6 or np.linalg.det(R) < 0:
+        raise InvalidParameter(f"rotation is not a rotation matrix (|R^T R - I| = {off:.3g}, "
+                               f"det {np.linalg.det(R):.3g})")
+    gap = angle_between(R[:, 1], b)
+    if gap > 1e-6:
+        raise InvalidParameter(f"direction must be the rotation's y axis (the boom), they differ by {gap:.3g} rad")
+    return R

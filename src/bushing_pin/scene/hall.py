@@ -5,24 +5,28 @@ the defaults: the paper's Table 1 bushing and mass; the hall layout is a
 documented choice since the paper shows it only in figures). All coordinates
 are in the robot's ``base_link`` frame, metres; colours are RGBA in [0, 1].
 
-:func:`load_scene` validates every key and reports problems as
-:class:`~bushing_pin.errors.MalformedFile` naming the key path and the YAML
-line. :meth:`Scene.obstacles` turns the scene into primitive shapes
-(:class:`Box`, :class:`Cylinder`, :class:`Sphere`) that the collision checker
-(coal) and the viewer (meshcat) both consume, so both see the same geometry.
+:func:`load_scene` (:mod:`bushing_pin.scene.hall_yaml`) validates every key and
+reports problems as :class:`~bushing_pin.errors.MalformedFile` naming the key
+path and the YAML line. :meth:`Scene.hall_shapes` and :meth:`Scene.bushing_shapes`
+turn the scene into primitive shapes (:class:`Box`, :class:`Cylinder`,
+:class:`Sphere`) that the collision checker (coal) and the viewer (meshcat)
+both consume, so both see the same geometry.
 """
 
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import yaml
 
-from bushing_pin.errors import BushingPinError, InvalidParameter, MalformedFile
+from bushing_pin.errors import InvalidParameter
 from bushing_pin.scene.bushing import Bushing
+
+if TYPE_CHECKING:
+    from bushing_pin.model import Manipulator
 
 DEFAULT_SCENE_PATH = Path(__file__).with_name("default_scene.yaml")
 #: Floor sentinel meaning "the URDF's ``ground`` frame".
@@ -65,60 +69,94 @@ class Sphere:
 Shape = Box | Cylinder | Sphere
 
 
+# The hall dataclasses have no defaults on purpose: default_scene.yaml is the one place that holds the
+# default values (load_scene() fills every key from it), so code and data cannot drift apart.
+RGBA = tuple[float, float, float, float]
+
+
 @dataclass(frozen=True)
 class OutletDevice:
-    """Turret on the transformer around the bushing's oil side, coaxial with the bushing."""
+    """Turret on the transformer around the bushing's oil side, coaxial with the bushing.
 
-    length: float = 1.6
-    radius: float = 0.45
-    color: tuple[float, float, float, float] = (0.30, 0.42, 0.36, 1.0)
+    Attributes:
+        length: from the flange towards the transformer (m).
+        radius: outer radius (m).
+        color: RGBA in [0, 1].
+    """
+
+    length: float
+    radius: float
+    color: RGBA
 
 
 @dataclass(frozen=True)
 class Wall:
-    """Valve-hall wall, a slab with normal +y and a square opening around the outlet device."""
+    """Valve-hall wall, a slab with normal +y and a square opening around the outlet device.
 
-    y: float = 4.05
-    thickness: float = 0.3
-    x_range: tuple[float, float] = (-3.0, 5.0)
-    height: float = 7.0
-    hole_half_size: float = 0.65
-    color: tuple[float, float, float, float] = (0.86, 0.84, 0.78, 1.0)
+    Attributes:
+        y: face on the valve-hall side (m, base frame).
+        thickness: along y (m).
+        x_range: ``(min, max)`` extent across (m).
+        height: above the floor (m).
+        hole_half_size: half side of the square opening around the outlet device (m).
+        color: RGBA in [0, 1].
+    """
+
+    y: float
+    thickness: float
+    x_range: tuple[float, float]
+    height: float
+    hole_half_size: float
+    color: RGBA
 
 
 @dataclass(frozen=True)
 class Transformer:
-    """Converter-transformer tank (axis-aligned box beyond the wall)."""
+    """Converter-transformer tank, an axis-aligned box beyond the wall: ``center`` (3,) and ``size`` (3,) in m."""
 
-    center: tuple[float, float, float] = (1.0, 6.6, 1.75)
-    size: tuple[float, float, float] = (4.0, 2.8, 5.2)
-    color: tuple[float, float, float, float] = (0.32, 0.46, 0.40, 1.0)
+    center: tuple[float, float, float]
+    size: tuple[float, float, float]
+    color: RGBA
 
 
 @dataclass(frozen=True)
 class Floor:
-    """Floor slab; ``z`` is its top (m) or ``None`` for the URDF's ``ground`` frame."""
+    """Floor slab.
 
-    z: float | None = None
-    thickness: float = 0.2
-    x_range: tuple[float, float] = (-6.0, 8.0)
-    y_range: tuple[float, float] = (-6.0, 9.0)
-    color: tuple[float, float, float, float] = (0.55, 0.55, 0.55, 1.0)
+    Attributes:
+        z: its top (m), or ``None`` for the URDF's ``ground`` frame.
+        thickness: slab thickness below ``z`` (m).
+        x_range, y_range: ``(min, max)`` extents (m).
+        color: RGBA in [0, 1].
+    """
+
+    z: float | None
+    thickness: float
+    x_range: tuple[float, float]
+    y_range: tuple[float, float]
+    color: RGBA
 
 
 @dataclass(frozen=True)
 class Trolley:
-    """Transfer trolley on the floor, long axis along x: body box plus two cradles (blocks) on top."""
+    """Transfer trolley on the floor, long axis along x: body box plus two cradles (blocks) on top.
 
-    center: tuple[float, float] = (3.75, 0.2)
-    size: tuple[float, float, float] = (2.6, 1.1, 1.40)
-    cradle_height: float = 0.25
-    color: tuple[float, float, float, float] = (0.15, 0.55, 0.25, 1.0)
+    Attributes:
+        center: ``(x, y)`` of the body centre on the floor (m).
+        size: body size along x, along y and its height above the floor (m).
+        cradle_height: height of the cradles on top of the body (m).
+        color: RGBA in [0, 1].
+    """
+
+    center: tuple[float, float]
+    size: tuple[float, float, float]
+    cradle_height: float
+    color: RGBA
 
 
 @dataclass(frozen=True)
 class Scene:
-    """The whole valve-hall scene (base frame, metres).
+    """The whole valve-hall scene (base frame, metres); build it with :func:`load_scene`.
 
     Attributes:
         bushing: the bushing in place (the "true" one the scan measures).
@@ -127,18 +165,27 @@ class Scene:
         source: file the scene came from (for messages).
     """
 
-    bushing: Bushing = field(default_factory=Bushing)
-    bushing_color: tuple[float, float, float, float] = (0.55, 0.36, 0.24, 1.0)
-    outlet_device: OutletDevice = field(default_factory=OutletDevice)
-    wall: Wall = field(default_factory=Wall)
-    transformer: Transformer = field(default_factory=Transformer)
-    floor: Floor = field(default_factory=Floor)
-    trolley: Trolley = field(default_factory=Trolley)
+    bushing: Bushing
+    bushing_color: RGBA
+    outlet_device: OutletDevice
+    wall: Wall
+    transformer: Transformer
+    floor: Floor
+    trolley: Trolley
     source: str = "<defaults>"
 
-    def floor_z(self, ground_z: float = -0.85) -> float:
-        """Floor top height (m): the explicit value or ``ground_z`` (the URDF ground frame)."""
-        return float(self.floor.z) if self.floor.z is not None else float(ground_z)
+    def floor_z(self, ground_z: float | None) -> float:
+        """Floor top height (m): the scene's explicit ``floor.z``, else ``ground_z`` (the URDF's ``ground`` frame).
+
+        Raises:
+            InvalidParameter: the scene says ``floor.z: ground`` and no ``ground_z`` is known.
+        """
+        if self.floor.z is not None:
+            return float(self.floor.z)
+        if ground_z is None:
+            raise InvalidParameter("the scene puts the floor at the URDF's 'ground' frame (floor.z: ground) but the "
+                                   "model has no such frame; give floor.z in metres")
+        return float(ground_z)
 
     def with_bushing(self, bushing: Bushing) -> Scene:
         """The same hall with another bushing (e.g. the fitted one)."""
@@ -158,26 +205,24 @@ class Scene:
             Sphere(f"{prefix}_cap", _t(b.tip), b.cap_radius, c),
         )
 
-    def hall_shapes(self, ground_z: float = -0.85) -> tuple[Shape, ...]:
-        """Everything but the bushing: outlet device, wall (4 slabs), tank, floor, trolley."""
+    def hall_shapes(self, ground_z: float | None) -> tuple[Shape, ...]:
+        """Everything but the bushing: outlet device, wall (4 slabs), tank, floor, trolley.
+
+        Args:
+            ground_z: height of the URDF's ``ground`` frame in ``base_link`` (m; :func:`urdf_ground_z`), used
+                when the scene's floor is ``ground``.
+        """
         b, od, w = self.bushing, self.outlet_device, self.wall
         out: list[Shape] = [
             Cylinder("outlet_device", _t(b.at(b.s_flange + 0.5 * od.length)), _t(b.direction), od.radius, od.length,
                      od.color),
         ]
         fz = self.floor_z(ground_z)
-        # wall opening centred where the axis crosses the wall's middle plane
+        cx, cz = self.wall_opening(fz)
         ymid = w.y + 0.5 * w.thickness
-        if abs(b.direction[1]) < 1e-6:
-            raise InvalidParameter("the bushing axis is parallel to the wall (direction y = 0); it cannot pass it")
-        s_cross = (ymid - b.point[1]) / b.direction[1]
-        cx, _, cz = b.at(s_cross)
         h = w.hole_half_size
         x0, x1 = w.x_range
         z_top = fz + w.height
-        if not (x0 < cx - h and cx + h < x1 and fz < cz - h and cz + h < z_top):
-            raise InvalidParameter(f"the wall opening around ({cx:.3f}, {cz:.3f}) m (half size {h} m) does not fit "
-                                   f"in the wall x {w.x_range} m, z [{fz}, {z_top}] m")
         slabs = {
             "wall_left": (x0, cx - h, fz, z_top),
             "wall_right": (cx + h, x1, fz, z_top),
@@ -198,6 +243,31 @@ class Scene:
                                                    fz + tr.size[2] + 0.5 * tr.cradle_height),
                            (0.25, 0.8 * tr.size[1], tr.cradle_height), tr.color))
         return tuple(out)
+
+    def wall_opening(self, floor_z: float | None) -> tuple[float, float]:
+        """``(x, z)`` (m) of the wall opening's centre: where the bushing axis crosses the wall's middle plane.
+
+        Args:
+            floor_z: floor top (m) for the check in height; ``None`` checks across only (x).
+
+        Raises:
+            InvalidParameter: the axis is parallel to the wall, or the opening does not fit in the wall.
+        """
+        b, w = self.bushing, self.wall
+        ymid = w.y + 0.5 * w.thickness
+        if abs(b.direction[1]) < 1e-6:
+            raise InvalidParameter("the bushing axis is parallel to the wall (direction y = 0); it cannot pass it")
+        cx, _, cz = b.at((ymid - b.point[1]) / b.direction[1])
+        h = w.hole_half_size
+        x0, x1 = w.x_range
+        fits = x0 < cx - h and cx + h < x1
+        if floor_z is not None:
+            fits = fits and floor_z < cz - h and cz + h < floor_z + w.height
+        if not fits:
+            heights = "" if floor_z is None else f", z [{floor_z}, {floor_z + w.height}] m"
+            raise InvalidParameter(f"the wall opening around ({cx:.3f}, {cz:.3f}) m (half size {h} m) does not fit "
+                                   f"in the wall x {w.x_range} m{heights}")
+        return float(cx), float(cz)
 
     @property
     def trolley_top(self) -> float:
@@ -220,151 +290,27 @@ class Scene:
         }
 
 
+def urdf_ground_z(arm: Manipulator) -> float | None:
+    """Height (m) of the URDF's ``ground`` frame (the floor) in ``base_link``, or None if the model has none."""
+    if not arm.model.existFrame(GROUND):
+        return None
+    return float(arm.frame_placement(arm.neutral(), GROUND).translation[2])
+
+
 def _t(v: np.ndarray) -> tuple[float, float, float]:
     return tuple(float(x) for x in np.asarray(v, dtype=float))  # type: ignore[return-value]
 
 
-# ---------------------------------------------------------------- YAML loading
-_SECTIONS = {
-    "bushing": ("point", "direction", "radius", "s_tip", "s_flange", "cap_radius", "insertion_depth",
-                "s_lower_hole", "s_upper_hole", "standoff", "mass", "color"),
-    "outlet_device": ("length", "radius", "color"),
-    "wall": ("y", "thickness", "x_range", "height", "hole_half_size", "color"),
-    "transformer": ("center", "size", "color"),
-    "floor": ("z", "thickness", "x_range", "y_range", "color"),
-    "trolley": ("center", "size", "cradle_height", "color"),
-}
-_VECTOR_LEN = {"point": 3, "direction": 3, "color": 4, "x_range": 2, "y_range": 2, "center": None, "size": 3}
-_POSITIVE = {"radius", "cap_radius", "insertion_depth", "standoff", "mass", "length", "thickness", "height",
-             "hole_half_size", "cradle_height"}
-
-
 def load_scene(path: str | os.PathLike[str] | None = None) -> Scene:
-    """Read a scene YAML (default: the packaged ``default_scene.yaml``).
+    """Read a scene YAML (default: the packaged ``default_scene.yaml``); see :mod:`bushing_pin.scene.hall_yaml`.
 
-    Keys missing from the file keep the defaults of the packaged file, so a
-    user file may hold only what differs (e.g. ``wall: {y: 4.5}``).
+    Keys missing from the file keep the packaged defaults, so a user file may hold only what differs
+    (e.g. ``wall: {y: 4.5}``).
 
     Raises:
-        MalformedFile: unreadable file, bad YAML, unknown key, wrong type or
-            out-of-range value; the message gives the key path and the line.
+        MalformedFile: unreadable file, bad YAML, unknown key, wrong type or out-of-range value; the message
+            gives the key path and the line.
     """
-    target = Path(path) if path is not None else DEFAULT_SCENE_PATH
-    values = _read_yaml(DEFAULT_SCENE_PATH)
-    if target != DEFAULT_SCENE_PATH:
-        for key, item in _read_yaml(target).items():
-            values[key] = item
-    return _build(values, str(target))
+    from bushing_pin.scene.hall_yaml import load_scene_file
 
-
-def _read_yaml(path: Path) -> dict[str, tuple[object, int, str]]:
-    """Flat ``{"section.key": (value, line, path)}`` of a scene file (1-based lines)."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise MalformedFile(f"cannot read scene file {path}: {exc}") from exc
-    try:
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" line {mark.line + 1}" if mark is not None else ""
-        raise MalformedFile(f"{path}:{where} is not valid YAML: {getattr(exc, 'problem', exc)}") from exc
-    if root is None:
-        return {}
-    if not isinstance(root, yaml.MappingNode):
-        raise MalformedFile(f"{path}: line {root.start_mark.line + 1}: the scene must be a mapping of sections "
-                            f"({', '.join(_SECTIONS)})")
-    out: dict[str, tuple[object, int, str]] = {}
-    for knode, vnode in root.value:
-        section = knode.value
-        line = knode.start_mark.line + 1
-        if section not in _SECTIONS:
-            raise MalformedFile(f"{path}: line {line}: unknown section {section!r} (allowed: {', '.join(_SECTIONS)})")
-        if not isinstance(vnode, yaml.MappingNode):
-            raise MalformedFile(f"{path}: line {line}: section {section!r} must be a mapping of keys")
-        for k2, v2 in vnode.value:
-            key = k2.value
-            if key not in _SECTIONS[section]:
-                raise MalformedFile(f"{path}: line {k2.start_mark.line + 1}: unknown key {section}.{key} "
-                                    f"(allowed: {', '.join(_SECTIONS[section])})")
-            out[f"{section}.{key}"] = (_construct(v2), v2.start_mark.line + 1, str(path))
-    return out
-
-
-def _construct(node: yaml.Node) -> object:
-    loader = yaml.SafeLoader("")
-    try:
-        return loader.construct_object(node, deep=True)
-    finally:
-        loader.dispose()
-
-
-def _value(values: dict, name: str) -> object:
-    raw, line, path = values[name]
-    key = name.split(".")[1]
-    where = f"{path}: line {line}: {name}"
-    if key == "z" and raw == GROUND:
-        return None
-    length = _VECTOR_LEN.get(key, 0)
-    if key in _VECTOR_LEN:
-        if name == "trolley.center":
-            length = 2
-        elif name == "transformer.center":
-            length = 3
-        if not isinstance(raw, list) or len(raw) != length:
-            raise MalformedFile(f"{where} = {raw!r} must be a list of {length} numbers")
-        try:
-            vec = tuple(_number(x) for x in raw)
-        except (TypeError, ValueError):
-            raise MalformedFile(f"{where} = {raw!r} must be a list of {length} numbers") from None
-        if key == "color" and not all(0.0 <= x <= 1.0 for x in vec):
-            raise MalformedFile(f"{where} = {raw!r}: colour components must lie in [0, 1]")
-        if key in ("x_range", "y_range") and not vec[0] < vec[1]:
-            raise MalformedFile(f"{where} = {raw!r} must be [min, max] with min < max (m)")
-        if key == "size" and not all(x > 0 for x in vec):
-            raise MalformedFile(f"{where} = {raw!r}: sizes must be > 0 (m)")
-        return vec
-    try:
-        number = _number(raw)
-    except (TypeError, ValueError):
-        extra = " or 'ground'" if key == "z" else ""
-        raise MalformedFile(f"{where} = {raw!r} must be a number{extra}") from None
-    if key in _POSITIVE and number <= 0:
-        raise MalformedFile(f"{where} = {number!r} must be > 0")
-    return number
-
-
-def _number(x: object) -> float:
-    if isinstance(x, bool) or not isinstance(x, (int, float)):
-        raise TypeError(x)
-    value = float(x)
-    if not np.isfinite(value):
-        raise ValueError(x)
-    return value
-
-
-def _build(values: dict, source: str) -> Scene:
-    def section(name: str) -> dict[str, object]:
-        return {k.split(".")[1]: _value(values, k) for k in values if k.startswith(name + ".")}
-
-    bsec = section("bushing")
-    color = bsec.pop("color")
-    try:
-        bushing = Bushing(**bsec)  # type: ignore[arg-type]
-    except BushingPinError as exc:
-        lines = sorted({values[f"bushing.{k}"][1] for k in bsec})
-        raise MalformedFile(f"{source}: bushing (lines {lines[0]}-{lines[-1]}): {exc}") from exc
-    scene = Scene(
-        bushing=bushing, bushing_color=color,  # type: ignore[arg-type]
-        outlet_device=OutletDevice(**section("outlet_device")),  # type: ignore[arg-type]
-        wall=Wall(**section("wall")),  # type: ignore[arg-type]
-        transformer=Transformer(**section("transformer")),  # type: ignore[arg-type]
-        floor=Floor(**section("floor")),  # type: ignore[arg-type]
-        trolley=Trolley(**section("trolley")),  # type: ignore[arg-type]
-        source=source,
-    )
-    try:
-        scene.hall_shapes()
-    except InvalidParameter as exc:
-        raise MalformedFile(f"{source}: wall: {exc}") from exc
-    return scene
+    return load_scene_file(path)

@@ -27,7 +27,7 @@ from meshcat.animation import Animation
 from bushing_pin.errors import InvalidParameter
 from bushing_pin.model import Manipulator
 from bushing_pin.scene.bushing import Bushing
-from bushing_pin.scene.hall import Box, Cylinder, Scene, Shape, Sphere
+from bushing_pin.scene.hall import Box, Cylinder, Scene, Shape, Sphere, urdf_ground_z
 
 _RX90 = np.array([[1.0, 0, 0, 0], [0, 0, -1.0, 0], [0, 1.0, 0, 0], [0, 0, 0, 1.0]])
 #: Colour of the scan points and the fitted cylinder.
@@ -114,8 +114,7 @@ class SceneBuilder:
             node = v["robot"][self.links[obj.parentJoint]][obj.name]
             node.set_object(geom, _material(tuple(obj.meshColor)))
             node.set_transform(obj.placement.homogeneous @ local)
-        ground_z = float(self.arm.frame_placement(self.arm.neutral(), "ground").translation[2]) \
-            if self.arm.model.existFrame("ground") else -0.85
+        ground_z = urdf_ground_z(self.arm)
         for shape in self.scene.hall_shapes(ground_z):
             geom, T = shape_object(shape)
             color = shape.color if not shape.name.startswith("wall") else (*shape.color[:3], 0.55)
@@ -168,15 +167,15 @@ class SceneBuilder:
         self.vis["bushing"].set_transform(np.eye(4) if bushing_pose is None else bushing_pose)
 
     def animate(self, t: np.ndarray, q: np.ndarray, bushing_poses: np.ndarray, *, fps: int = 30,
-                speedup: float = 20.0, play: bool = True, repetitions: int = 1) -> int:
+                play: bool = True, repetitions: int = 1) -> int:
         """Send the workflow as a meshcat animation.
 
         Args:
             t: ``(N,)`` uniformly spaced plan times (s).
             q: ``(N, nq)`` configurations.
             bushing_poses: ``(N, 4, 4)`` bushing placements relative to its installed pose.
-            fps: animation frame rate; each frame is one sample.
-            speedup: plan seconds per animation second (used to check the spacing).
+            fps: animation frame rate (frames/s); each frame is one sample, so the animation runs
+                ``fps * (t[1] - t[0])`` times faster than the plan.
             play: start playing at once.
             repetitions: how many times the browser plays it.
 

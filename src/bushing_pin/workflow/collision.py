@@ -45,7 +45,7 @@ import pinocchio as pin
 from bushing_pin.description import default_urdf_path
 from bushing_pin.errors import CollisionError, InvalidParameter
 from bushing_pin.model import Manipulator, joint_kind
-from bushing_pin.scene.hall import Box, Cylinder, Scene, Shape, Sphere
+from bushing_pin.scene.hall import Box, Cylinder, Scene, Shape, Sphere, urdf_ground_z
 
 BUSHING_MODES = ("installed", "carried", "trolley")
 
@@ -145,8 +145,7 @@ class CollisionChecker:
                                                     else default_urdf_path())
         gm = pin.buildGeomFromUrdf(arm.model, str(path), pin.COLLISION)
         self.robot_count = len(gm.geometryObjects)
-        ground_z = float(arm.frame_placement(arm.neutral(), "ground").translation[2]) \
-            if arm.model.existFrame("ground") else -0.85
+        ground_z = urdf_ground_z(arm)
         self.hall_names = []
         for shape in scene.hall_shapes(ground_z):
             geom, oMg, _ = shape_placement(shape)
@@ -247,7 +246,13 @@ class CollisionChecker:
 
     # -------------------------------------------------------------- distances
     def distances(self, q: np.ndarray, mode: str = "installed") -> np.ndarray:
-        """Signed distance (m) of every pair at ``q``; inactive pairs (other bushing copies) are +inf."""
+        """Signed distance (m) of every pair at ``q`` ``(nq,)`` (m, rad): ``(n_pairs,)``, negative when
+        penetrating; pairs of the inactive bushing copies are +inf.
+
+        Args:
+            q: configuration (m, rad).
+            mode: active bushing copy, one of :data:`BUSHING_MODES`.
+        """
         if mode not in BUSHING_MODES:
             raise InvalidParameter(f"bushing mode must be one of {BUSHING_MODES}, got {mode!r}")
         active = self._active[mode]
@@ -307,6 +312,17 @@ class CollisionChecker:
     def check_segment(self, state: str, label: str, t: np.ndarray, q: np.ndarray,
                       mode: str = "installed") -> SegmentCheck:
         """Certify a sampled trajectory (linear between samples) against collisions.
+
+        Args:
+            state: workflow state, for the report and messages.
+            label: segment label, for the report and messages.
+            t: ``(N,)`` sample times from the segment start (s).
+            q: ``(N, nq)`` configurations (m, rad); the motion is taken as linear in joint space between samples.
+            mode: which bushing copy is active (:data:`BUSHING_MODES`).
+
+        Returns:
+            The minimum sampled clearance (m) with the pair and where, samples evaluated, bisections, and the
+            largest certified point step (m).
 
         Raises:
             CollisionError: a pair comes closer than the margin; the message names the two bodies, the state,

@@ -61,7 +61,10 @@ class ReplacementPlan:
         settings: the workflow settings.
         margin: required clearance (m).
         max_joint_speed_ratio: largest ``|qdot_i| / v_i`` over the plan (<= 1).
-        max_hook_speed_loaded: largest hook speed while the bushing is carried (m/s).
+        max_hook_speed_loaded: largest hook speed while the bushing is carried (m/s), transfer moves included
+            (limited by ``settings.carry_speed``).
+        max_hook_speed_lines: largest hook speed on the loaded straight lines (extraction, insertion,
+            set-down, lift-off; limited by ``settings.hook_speed``) (m/s).
         max_point_step: largest certified point displacement between checked samples (m).
         excluded_pairs: pairs left out of the check and why.
         static_clearance: smallest distance between the fixed robot bodies and the hall (m).
@@ -83,6 +86,7 @@ class ReplacementPlan:
     excluded_pairs: tuple[tuple[str, str, str], ...] = field(default=())
     static_clearance: float = float("nan")
     boom_clearance_at_scan: float = float("nan")
+    max_hook_speed_lines: float = 0.0
 
     @property
     def duration(self) -> float:
@@ -131,16 +135,21 @@ class ReplacementPlan:
             },
             "max_joint_speed_ratio": self.max_joint_speed_ratio,
             "max_hook_speed_loaded_m_s": self.max_hook_speed_loaded,
+            "max_hook_speed_loaded_lines_m_s": self.max_hook_speed_lines,
             "states": [s.to_dict() for s in self.states],
             "segments": [s.to_dict() for s in self.segments],
             "keyframes": self.keyframes.to_dict(),
             "fitted_bushing": {"point": self.fitted.point.tolist(), "direction": self.fitted.direction.tolist(),
                                "radius": self.fitted.radius},
             "excluded_pairs": [list(p) for p in self.excluded_pairs],
-            "static_clearance_m": self.static_clearance,
-            "boom_clearance_at_scan_m": self.boom_clearance_at_scan,
+            "static_clearance_m": _finite_or_none(self.static_clearance),  # NaN (not checked) is not JSON
+            "boom_clearance_at_scan_m": _finite_or_none(self.boom_clearance_at_scan),
             "settings": self.settings.to_dict(),
         }
+
+
+def _finite_or_none(x: float) -> float | None:
+    return float(x) if np.isfinite(x) else None
 
 
 def plan_replacement(arm: Manipulator, scene: Scene, fitted: Bushing, scan_start: np.ndarray,
@@ -202,7 +211,7 @@ def plan_replacement(arm: Manipulator, scene: Scene, fitted: Bushing, scan_start
             best.clearance.distance if best else None, best.clearance.pair if best else None,
             best.clearance.label if best else None, sum(c.samples for c in chk), sum(c.bisections for c in chk)))
     ratio = 0.0
-    hook_speed = 0.0
+    hook_speed = line_speed = 0.0
     screw = ScrewModel.from_pinocchio(arm.model, TOOL_FRAME)
     for seg in segments:
         if len(seg.t) < 2:
@@ -212,6 +221,10 @@ def plan_replacement(arm: Manipulator, scene: Scene, fitted: Bushing, scan_start
         ratio = max(ratio, float(np.max(np.abs(qd) / arm.velocity_limit)))
         if seg.bushing == "carried":
             _, p = screw.fk_batch(seg.q)
-            hook_speed = max(hook_speed, float(np.max(np.linalg.norm(np.diff(p, axis=0), axis=1) / dtq[:, 0])))
+            speed = float(np.max(np.linalg.norm(np.diff(p, axis=0), axis=1) / dtq[:, 0]))
+            hook_speed = max(hook_speed, speed)
+            if seg.kind == "line":
+                line_speed = max(line_speed, speed)
     return ReplacementPlan(segments, kf, fitted, tuple(states), tuple(checks), refused, wf.settings, margin, ratio,
-                           hook_speed, max((c.max_step for c in checks), default=0.0), excluded, static, lateral)
+                           hook_speed, max((c.max_step for c in checks), default=0.0), excluded, static, lateral,
+                           line_speed)

@@ -1,10 +1,8 @@
-"""PNG figures of a replacement plan (matplotlib, Agg, written atomically)."""
+"""PNG figures of a replacement plan (matplotlib, Agg), rendered to bytes; callers write them atomically."""
 
 from __future__ import annotations
 
 import io
-import os
-from pathlib import Path
 
 import matplotlib
 
@@ -12,7 +10,6 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from bushing_pin.io import atomic_write_bytes
 from bushing_pin.workflow.plan import ReplacementPlan
 from bushing_pin.workflow.states import STATES
 
@@ -27,7 +24,7 @@ def _png(fig: plt.Figure) -> bytes:
 
 
 def joints_png(plan: ReplacementPlan, joint_names: tuple[str, ...], kinds: tuple[str, ...]) -> bytes:
-    """Joint positions (m or deg) over the plan time with the five states shaded."""
+    """PNG bytes: joint positions over the plan time (s), prismatic in m, revolute in deg, the five states shaded."""
     t, q, states, _ = plan.timeline()
     fig, axes = plt.subplots(2, 1, figsize=(11, 6.5), sharex=True)
     for ax in axes:
@@ -47,15 +44,16 @@ def joints_png(plan: ReplacementPlan, joint_names: tuple[str, ...], kinds: tuple
     axes[0].set_ylabel("prismatic joints (m)")
     axes[1].set_ylabel("revolute joints (deg)")
     axes[1].set_xlabel("time (s)")
-    for ax in axes:
-        ax.legend(loc="upper right", fontsize=7, ncol=3)
+    for ax in axes:  # legends beside the axes, never over the curves
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0)
         ax.grid(alpha=0.3)
-    fig.suptitle(f"replacement workflow: {plan.duration:.0f} s", y=1.04)
+    axes[0].set_title(f"joint positions over the replacement workflow ({plan.duration:.0f} s, states shaded)",
+                      pad=22)
     return _png(fig)
 
 
 def clearance_png(plan: ReplacementPlan) -> bytes:
-    """Minimum clearance per state (mm) with the closest pair, and the margin."""
+    """PNG bytes: the certified minimum clearance per state (mm) with the closest pair, and the margin."""
     states = [s for s in plan.states if s.min_clearance is not None]
     fig, ax = plt.subplots(figsize=(9, 3.8))
     y = np.arange(len(states))
@@ -75,8 +73,3 @@ def clearance_png(plan: ReplacementPlan) -> bytes:
         title += " (REFUSED)"
     ax.set_title(title)
     return _png(fig)
-
-
-def write_png(path: str | os.PathLike[str], data: bytes) -> Path:
-    """Atomic PNG write."""
-    return atomic_write_bytes(path, data)

@@ -29,7 +29,7 @@ import numpy as np
 from bushing_pin.errors import BushingPinError, InvalidParameter, Unreachable
 from bushing_pin.model import TOOL_FRAME, Manipulator
 from bushing_pin.scene.bushing import Bushing
-from bushing_pin.scene.hall import Scene
+from bushing_pin.scene.hall import Scene, urdf_ground_z
 from bushing_pin.workflow.trajectory import Segment, joint_move, line_move, time_parameterize
 
 STATES = ("closed", "stretching", "scanning", "disassembly", "reinstallation", "closing")
@@ -61,7 +61,8 @@ class WorkflowSettings:
         t_ramp: acceleration time of every trapezoid (s).
         dt: sample spacing of the trajectories (s).
         approach_height: the hooks come down onto the holes from this far above (along ``up``) (m).
-        boom_at_hook: ``boom_translation`` at hook-up (m): leaves the insertion depth plus
+        boom_at_hook: preferred ``boom_translation`` at hook-up (m; the nearest feasible value when the chassis
+            limits exclude it): leaves the insertion depth plus
             ``retract`` of travel for the extraction.
         retract: travel along the axis after the bushing is free, before the transfer (m).
         trolley_lift: height above the set-down pose at which the bushing is transferred (m).
@@ -269,9 +270,9 @@ class Workflow:
         self.fitted = fitted
         arm, s = self.arm, self.settings
         hook7 = fitted.hook_spacing - arm.dimensions().d7
-        fix = {"hook_telescope": hook7, "boom_translation": s.boom_at_hook}
         target = fitted.hook_target("lower")
-        q_hook = self._solve("the lower hoisting hole", target, fitted.direction, fix, self.frames["scan_end"])
+        q_hook = self._hook_up(target, fitted.direction, hook7)
+        fix = {"hook_telescope": hook7, "boom_translation": float(q_hook[arm.joint_index("boom_translation")])}
         pre = target + s.approach_height * fitted.up
         q_pre = self._solve("the approach above the hole", pre, fitted.direction, fix, q_hook)
         self.frames["pre_hook"] = self._joint("precise positioning", self.frames["scan_end"], q_pre)
@@ -294,6 +295,30 @@ class Workflow:
         self.frames["release"] = q
         self._hold("release on the trolley", q, "trolley")
         self.frames["clear"] = self._joint("unhook (luff up)", q, self._luffed(q, +1), "trolley")
+
+    def _hook_up(self, target: np.ndarray, direction: np.ndarray, hook7: float) -> np.ndarray:
+        """Hook-up configuration: ``hook_telescope = hook7`` and ``boom_translation`` at ``settings.boom_at_hook``,
+        or, when the chassis limits do not allow that boom length, the feasible value nearest to it (the boom
+        interval of the closed form with only the hook spacing fixed)."""
+        arm, s = self.arm, self.settings
+        j6 = arm.joint_index("boom_translation")
+        fix = {"hook_telescope": hook7, "boom_translation": s.boom_at_hook}
+        try:
+            return self._solve("the lower hoisting hole", target, direction, fix, self.frames["scan_end"])
+        except Unreachable as first:
+            try:
+                probe = self.ik(arm, target, direction, fix={"hook_telescope": hook7}, near=None)
+            except BushingPinError:
+                raise first from None
+            interval = getattr(probe, "boom_interval", None)
+            if interval is None:
+                raise
+            dims = arm.dimensions()
+            # theta6 = L - (d6 - d7) + theta7 along the feasible boom lengths L
+            lo = max(float(arm.lower[j6]), interval.lower - (dims.d6 - dims.d7) + hook7)
+            hi = min(float(arm.upper[j6]), interval.upper - (dims.d6 - dims.d7) + hook7)
+            fix["boom_translation"] = min(max(s.boom_at_hook, lo), hi)
+            return self._solve("the lower hoisting hole", target, direction, fix, self.frames["scan_end"])
 
     def _take_load(self, q: np.ndarray) -> np.ndarray:
         """With a load model: raise the hook by its predicted sag so the bushing stays in its seat.
@@ -326,8 +351,7 @@ class Workflow:
     def _trolley_configurations(self, q_carry: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Transfer and release configurations over the trolley (boom level, pointing along ``trolley_yaw``)."""
         arm, s, b, sc = self.arm, self.settings, self.fitted, self.scene
-        ground_z = float(arm.frame_placement(arm.neutral(), "ground").translation[2]) \
-            if arm.model.existFrame("ground") else -0.85
+        ground_z = urdf_ground_z(arm)
         yaw = s.trolley_yaw
         direction = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
         axis_z = sc.floor_z(ground_z) + sc.trolley_top + s.trolley_gap + b.radius

@@ -1,0 +1,163 @@
+"""Reading a valve-hall scene from YAML: validation with the key path and the line of every problem.
+
+:func:`load_scene_file` fills every key missing from a user file from the packaged
+``default_scene.yaml`` (the one place holding the defaults), checks types, lengths,
+ranges and the wall opening, and raises :class:`~bushing_pin.errors.MalformedFile`
+naming the key and the YAML line. :func:`bushing_pin.scene.load_scene` calls it.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from bushing_pin.errors import BushingPinError, InvalidParameter, MalformedFile
+from bushing_pin.scene.bushing import Bushing
+from bushing_pin.scene.hall import DEFAULT_SCENE_PATH, GROUND, Floor, OutletDevice, Scene, Transformer, Trolley, Wall
+
+_SECTIONS = {
+    "bushing": ("point", "direction", "radius", "s_tip", "s_flange", "cap_radius", "insertion_depth",
+                "s_lower_hole", "s_upper_hole", "standoff", "mass", "color"),
+    "outlet_device": ("length", "radius", "color"),
+    "wall": ("y", "thickness", "x_range", "height", "hole_half_size", "color"),
+    "transformer": ("center", "size", "color"),
+    "floor": ("z", "thickness", "x_range", "y_range", "color"),
+    "trolley": ("center", "size", "cradle_height", "color"),
+}
+_VECTOR_LEN = {"point": 3, "direction": 3, "color": 4, "x_range": 2, "y_range": 2, "center": None, "size": 3}
+_POSITIVE = {"radius", "cap_radius", "insertion_depth", "standoff", "mass", "length", "thickness", "height",
+             "hole_half_size", "cradle_height"}
+
+
+def load_scene_file(path: str | os.PathLike[str] | None = None) -> Scene:
+    """Read a scene YAML (default: the packaged ``default_scene.yaml``).
+
+    Keys missing from the file keep the defaults of the packaged file, so a
+    user file may hold only what differs (e.g. ``wall: {y: 4.5}``).
+
+    Raises:
+        MalformedFile: unreadable file, bad YAML, unknown key, wrong type or
+            out-of-range value; the message gives the key path and the line.
+    """
+    target = Path(path) if path is not None else DEFAULT_SCENE_PATH
+    values = _read_yaml(DEFAULT_SCENE_PATH)
+    if target != DEFAULT_SCENE_PATH:
+        for key, item in _read_yaml(target).items():
+            values[key] = item
+    return _build(values, str(target))
+
+
+def _read_yaml(path: Path) -> dict[str, tuple[object, int, str]]:
+    """Flat ``{"section.key": (value, line, path)}`` of a scene file (1-based lines)."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise MalformedFile(f"cannot read scene file {path}: {exc}") from exc
+    try:
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" line {mark.line + 1}" if mark is not None else ""
+        raise MalformedFile(f"{path}:{where} is not valid YAML: {getattr(exc, 'problem', exc)}") from exc
+    if root is None:
+        return {}
+    if not isinstance(root, yaml.MappingNode):
+        raise MalformedFile(f"{path}: line {root.start_mark.line + 1}: the scene must be a mapping of sections "
+                            f"({', '.join(_SECTIONS)})")
+    out: dict[str, tuple[object, int, str]] = {}
+    for knode, vnode in root.value:
+        section = knode.value
+        line = knode.start_mark.line + 1
+        if section not in _SECTIONS:
+            raise MalformedFile(f"{path}: line {line}: unknown section {section!r} (allowed: {', '.join(_SECTIONS)})")
+        if not isinstance(vnode, yaml.MappingNode):
+            raise MalformedFile(f"{path}: line {line}: section {section!r} must be a mapping of keys")
+        for k2, v2 in vnode.value:
+            key = k2.value
+            if key not in _SECTIONS[section]:
+                raise MalformedFile(f"{path}: line {k2.start_mark.line + 1}: unknown key {section}.{key} "
+                                    f"(allowed: {', '.join(_SECTIONS[section])})")
+            out[f"{section}.{key}"] = (_construct(v2), v2.start_mark.line + 1, str(path))
+    return out
+
+
+def _construct(node: yaml.Node) -> object:
+    loader = yaml.SafeLoader("")
+    try:
+        return loader.construct_object(node, deep=True)
+    finally:
+        loader.dispose()
+
+
+def _value(values: dict, name: str) -> object:
+    raw, line, path = values[name]
+    key = name.split(".")[1]
+    where = f"{path}: line {line}: {name}"
+    if key == "z" and raw == GROUND:
+        return None
+    length = _VECTOR_LEN.get(key, 0)
+    if key in _VECTOR_LEN:
+        if name == "trolley.center":
+            length = 2
+        elif name == "transformer.center":
+            length = 3
+        if not isinstance(raw, list) or len(raw) != length:
+            raise MalformedFile(f"{where} = {raw!r} must be a list of {length} numbers")
+        try:
+            vec = tuple(_number(x) for x in raw)
+        except (TypeError, ValueError):
+            raise MalformedFile(f"{where} = {raw!r} must be a list of {length} numbers") from None
+        if key == "color" and not all(0.0 <= x <= 1.0 for x in vec):
+            raise MalformedFile(f"{where} = {raw!r}: colour components must lie in [0, 1]")
+        if key in ("x_range", "y_range") and not vec[0] < vec[1]:
+            raise MalformedFile(f"{where} = {raw!r} must be [min, max] with min < max (m)")
+        if key == "size" and not all(x > 0 for x in vec):
+            raise MalformedFile(f"{where} = {raw!r}: sizes must be > 0 (m)")
+        return vec
+    try:
+        number = _number(raw)
+    except (TypeError, ValueError):
+        extra = " or 'ground'" if key == "z" else ""
+        raise MalformedFile(f"{where} = {raw!r} must be a number{extra}") from None
+    if key in _POSITIVE and number <= 0:
+        raise MalformedFile(f"{where} = {number!r} must be > 0")
+    return number
+
+
+def _number(x: object) -> float:
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        raise TypeError(x)
+    value = float(x)
+    if not np.isfinite(value):
+        raise ValueError(x)
+    return value
+
+
+def _build(values: dict, source: str) -> Scene:
+    def section(name: str) -> dict[str, object]:
+        return {k.split(".")[1]: _value(values, k) for k in values if k.startswith(name + ".")}
+
+    bsec = section("bushing")
+    color = bsec.pop("color")
+    try:
+        bushing = Bushing(**bsec)  # type: ignore[arg-type]
+    except BushingPinError as exc:
+        lines = sorted({values[f"bushing.{k}"][1] for k in bsec})
+        raise MalformedFile(f"{source}: bushing (lines {lines[0]}-{lines[-1]}): {exc}") from exc
+    scene = Scene(
+        bushing=bushing, bushing_color=color,  # type: ignore[arg-type]
+        outlet_device=OutletDevice(**section("outlet_device")),  # type: ignore[arg-type]
+        wall=Wall(**section("wall")),  # type: ignore[arg-type]
+        transformer=Transformer(**section("transformer")),  # type: ignore[arg-type]
+        floor=Floor(**section("floor")),  # type: ignore[arg-type]
+        trolley=Trolley(**section("trolley")),  # type: ignore[arg-type]
+        source=source,
+    )
+    try:  # in height only with an explicit floor (the URDF's ground frame is known with the model)
+        scene.wall_opening(scene.floor.z)
+    except InvalidParameter as exc:
+        raise MalformedFile(f"{source}: wall: {exc}") from exc
+    return scene
