@@ -89,7 +89,16 @@ def _step_urdf(ctx: _Context) -> dict:
 
 
 def _step_calibration(ctx: _Context) -> dict:
-    from bushing_pin.calibration import FitOptions, Noise, Spreads, identify, measure, true_robot, validate
+    from bushing_pin.calibration import (
+        FitOptions,
+        Noise,
+        Spreads,
+        hook_landing,
+        identify,
+        measure,
+        true_robot,
+        validate,
+    )
     from bushing_pin.calibration.chain import Chain
     from bushing_pin.calibration.export import write_calibrated_urdf
     from bushing_pin.calibration.plots import error_plot_png
@@ -113,8 +122,16 @@ def _step_calibration(ctx: _Context) -> dict:
     png = ctx.write("calibration_errors.png", error_plot_png(
         val.per_measurement_nominal, val.per_measurement_calibrated, val.cramer_rao_rms,
         title="held-out position errors of the tool frame", quantity="position error"))
-    return {"poses": n_poses, "held_out": n_held, "noise_m": 5e-5, "validation": val.to_dict()
-            if hasattr(val, "to_dict") else {}, "figure": png,
+    # The users' question: does the hook meet the hoisting hole? The true robot, commanded with the IK
+    # of the nominal and of the calibrated model, along the extraction line (targets in the tracker frame).
+    landing = hook_landing(chain, robot, result, campaign, ctx.scene.bushing, positions=3 if ctx.args.quick else 5,
+                           arm=arm)
+    summaries = {name: landing.summary(name) for name in ("nominal", "nominal_fit", "calibrated")}
+    headline = (f"held-out RMS {val.to_dict()['rms_nominal_m'] * 1e3:.3f} mm nominal -> "
+                f"{val.to_dict()['rms_calibrated_m'] * 1e3:.4f} mm calibrated; true hook on the hole: "
+                + ", ".join(f"{name} {s.rms_lower * 1e3:.4f} mm" for name, s in summaries.items()))
+    return {"poses": n_poses, "held_out": n_held, "noise_m": 5e-5, "validation": val.to_dict(), "figure": png,
+            "hook_landing": landing.to_dict(), "headline": headline,
             "note": "the plan below uses the nominal model (the calibrated URDF is written for the controller)"}
 
 
@@ -130,7 +147,11 @@ def _step_scan(ctx: _Context) -> dict:
     png = ctx.write("scan_fit.png", render_fit_png(ctx.scan.points, ctx.fit, ctx.scan.profile))
     return {"scan": ctx.scan.summary() | {"hits_per_profile": None}, "fit": ctx.fit.to_dict() | {"covariance": None},
             "axis_error_deg": axis_angle_deg(ctx.fitted.direction, truth.direction),
-            "radius_error_m": float(ctx.fitted.radius - truth.radius), "figure": png}
+            "radius_error_m": float(ctx.fitted.radius - truth.radius), "figure": png,
+            "headline": f"{ctx.scan.n_effective} effective of {len(ctx.scan.effective)} "
+                        f"profiles, {len(ctx.scan.points)} points; axis "
+                        f"{axis_angle_deg(ctx.fitted.direction, truth.direction):.4f} deg off, radius "
+                        f"{(ctx.fitted.radius - truth.radius) * 1e3:+.3f} mm"}
 
 
 def _step_ik(ctx: _Context) -> dict:
@@ -139,7 +160,8 @@ def _step_ik(ctx: _Context) -> dict:
     if ctx.fit is None:
         raise _Skip("no cylinder fit (scan step did not run)")
     res = hook_target_from_fit(ctx.arm, ctx.fit, ctx.scene.bushing)
-    return res.to_dict()
+    return res.to_dict() | {"headline": f"hook lands {res.hook_error * 1e3:.3f} mm from the true hole "
+                                        f"(upper hook {res.upper_hook_error * 1e3:.3f} mm)"}
 
 
 def _step_load(ctx: _Context) -> dict:
@@ -149,7 +171,8 @@ def _step_load(ctx: _Context) -> dict:
     arm = ctx.arm
     stiffness = default_stiffness(arm)
     path = extraction_path(arm, n=31 if ctx.args.quick else 61)
-    loads = [LoadCase.from_ratio(r) for r in ("1:1", "2:1")]
+    ratios = ("1:1", "2:1")
+    loads = [LoadCase.from_ratio(r) for r in ratios]
     reports = [repeatability(arm, lc, stiffness, path) for lc in loads]
     # the compensation uses the real weight (no FEA safety factor), shared equally by the two hooks
     wrenches = LoadCase.from_ratio("1:1", mass=ctx.scene.bushing.mass, safety_factor=1.0).wrenches()
@@ -158,7 +181,11 @@ def _step_load(ctx: _Context) -> dict:
     return {"reports": [_trim(r.to_dict()) for r in reports], "figure": png,
             "compensation": "hook_tcp deflection under the bushing weight (1:1, no safety factor) fed to the "
                             "loaded lines of the plan",
-            "hook_sag_at_hook_up_m": None if ctx.fitted is None else _sag_at_hook(ctx)}
+            "hook_sag_at_hook_up_m": None if ctx.fitted is None else _sag_at_hook(ctx),
+            "headline": "repeated-positioning error (Eq. 42-45, line distance of hook_tcp): "
+                        + ", ".join(f"{ratio} {r.tracks[0].max_line_distance * 1e3:.3f} mm"
+                                    for ratio, r in zip(ratios, reports))
+                        + f"; FEA deflection {reports[0].fea_norm * 1e3:.4f} mm (paper 1.3688)"}
 
 
 def _sag_at_hook(ctx: _Context) -> list[float] | None:
@@ -183,6 +210,11 @@ def _step_plan(ctx: _Context) -> dict:
     out["segments"] = [{k: s[k] for k in ("state", "label", "kind", "duration_s", "bushing")} for s in out["segments"]]
     out["load_compensation"] = ctx.deflection is not None
     out["figures"] = ["joints.png", "clearance.png"]
+    worst = min((st for st in plan.states if st.min_clearance is not None), key=lambda st: st.min_clearance,
+                default=None)
+    if worst is not None:
+        out["headline"] = (f"{plan.duration:.0f} s of motion; min clearance {worst.min_clearance * 1e3:.1f} mm "
+                           f"({worst.state}: {' / '.join(worst.pair or ())})")
     if plan.refused:
         raise _Failed(plan.refused, out)
     return out
@@ -275,6 +307,8 @@ def run(args: argparse.Namespace) -> int:
         summary["steps"][name] = entry
         tqdm.write(f"[{k}/{len(STEPS)}] {name}: {what}: {entry['status'][:160]} ({entry['seconds']:.1f} s)",
                    file=sys.stdout)
+        if "headline" in entry:
+            tqdm.write(f"      {entry['headline']}", file=sys.stdout)
         if name == "urdf" and ctx.arm is None:
             failed = True
             break
