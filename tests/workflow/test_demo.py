@@ -30,6 +30,10 @@ def test_demo_writes_the_report(tmp_path, clear_urdf, capsys):
     assert all(s["min_clearance_m"] >= plan["margin_m"] for s in plan["states"])
     assert steps["scan"]["scan"]["points"] > 1000 and steps["scan"]["axis_error_deg"] < 0.05
     assert "[7/7] html" in printed
+    # the calibrated model puts the true robot's hook on the hoisting hole; the nominal one does not
+    landing = steps["calibration"]["hook_landing"]["summary"]
+    assert landing["calibrated"]["rms_lower_m"] < 1e-4 < landing["nominal"]["rms_lower_m"]
+    assert "calibrated" in printed and "true hook on the hole" in printed
 
 
 def test_missing_module_is_skipped_not_fatal(tmp_path, clear_urdf, monkeypatch, capsys):
