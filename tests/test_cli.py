@@ -101,3 +101,14 @@ def test_closed_pipe_is_quiet():
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 1, err
     assert b"Traceback" not in err and b"BrokenPipeError" not in err
+
+
+def test_help_texts_have_no_rest_markup(capsys):
+    from bushing_pin.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
+    for name, child in sub.choices.items():
+        text = child.format_help()
+        assert "``" not in text, name
+        assert "example" in text.lower(), f"{name} --help shows no example"

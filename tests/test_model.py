@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
@@ -77,3 +79,16 @@ def test_errors(arm, tmp_path):
     bad.write_text("<robot name='x'><link name='a'/><joint")
     with pytest.raises(MalformedFile):
         Manipulator.from_urdf(bad)
+
+
+def test_urdfdom_errors_become_one_message(tmp_path, capfd):
+    """urdfdom prints parse errors on fd 2; they belong in the exception, not on the terminal."""
+    bad = tmp_path / "no_limits.urdf"
+    bad.write_text("<robot name='x'><link name='a'/><link name='b'/><joint name='j' type='revolute'>"
+                   "<parent link='a'/><child link='b'/></joint></robot>")
+    with pytest.raises(MalformedFile, match=r"REVOLUTE but it does not specify limits"):
+        Manipulator.from_urdf(bad)
+    assert capfd.readouterr().err == ""
+    Manipulator.from_urdf()  # and a good file still loads, with fd 2 restored
+    os.write(2, b"fd2 works\n")
+    assert "fd2 works" in capfd.readouterr().err

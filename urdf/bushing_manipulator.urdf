@@ -269,7 +269,7 @@
     <child link="turntable"/>
     <origin rpy="0 0 0" xyz="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit effort="50000.0" lower="-2.967" upper="2.967" velocity="0.05"/>
+    <limit effort="50000.0" lower="-2.9670597283903604" upper="2.9670597283903604" velocity="0.05"/>
   </joint>
   <!-- Turntable 5 with the luffing boom chassis 6 (mast up to the luffing pivot). The slewing
        ring radius 0.45 m lets the equalising cap clear it during the extraction (54 mm). -->
@@ -311,7 +311,7 @@
     <child link="luffing_boom"/>
     <origin rpy="0 0 0" xyz="0 -0.45 1.6"/>
     <axis xyz="1 0 0"/>
-    <limit effort="300000.0" lower="-0.1745" upper="1.0472" velocity="0.03"/>
+    <limit effort="300000.0" lower="-0.17453292519943295" upper="1.0471975511965976" velocity="0.03"/>
   </joint>
   <link name="luffing_boom">
     <visual>

@@ -42,7 +42,7 @@
       bushing side (the balance legs keep the centre of gravity inside).
     - vertical_lift: two-stage lifting cylinder (Sec. 6), 1.2 m stroke, lifts
       the upper structure plus 25.5 kN of factored payload: 100 kN.
-    - turntable: slewing ring, +-170 deg (hoses), 0.05 rad/s, 50 kN m.
+    - turntable: slewing ring, +-170 deg (hoses), 0.05 rad/s, 50 kN m (angles in rad, exact).
     - luffing: luffing cylinder, -10 deg .. +60 deg, 0.03 rad/s; 25.5 kN at
       up to ~5 m plus the boom's own weight: 300 kN m.
     - boom_translation: luffing boom translation cylinder, 2.0 m stroke inside
@@ -62,12 +62,12 @@
   <xacro:arg name="vertical_lift_upper" default="1.2"/>
   <xacro:arg name="vertical_lift_velocity" default="0.05"/>
   <xacro:arg name="vertical_lift_effort" default="100000.0"/>
-  <xacro:arg name="turntable_lower" default="-2.967"/>
-  <xacro:arg name="turntable_upper" default="2.967"/>
+  <xacro:arg name="turntable_lower" default="-2.9670597283903604"/>
+  <xacro:arg name="turntable_upper" default="2.9670597283903604"/>
   <xacro:arg name="turntable_velocity" default="0.05"/>
   <xacro:arg name="turntable_effort" default="50000.0"/>
-  <xacro:arg name="luffing_lower" default="-0.1745"/>
-  <xacro:arg name="luffing_upper" default="1.0472"/>
+  <xacro:arg name="luffing_lower" default="-0.17453292519943295"/>
+  <xacro:arg name="luffing_upper" default="1.0471975511965976"/>
   <xacro:arg name="luffing_velocity" default="0.03"/>
   <xacro:arg name="luffing_effort" default="300000.0"/>
   <xacro:arg name="boom_translation_lower" default="0.0"/>

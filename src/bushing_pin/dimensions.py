@@ -126,9 +126,9 @@ def _default_limits() -> dict[str, JointLimits]:
         # two-stage lifting cylinder, 1.2 m stroke; zero is fully lowered.
         "vertical_lift": JointLimits(0.0, 1.2, 0.05, 1.0e5),
         # slewing ring, +-170 deg so that hoses do not wind up.
-        "turntable": JointLimits(-2.967, 2.967, 0.05, 5.0e4),
+        "turntable": JointLimits(math.radians(-170.0), math.radians(170.0), 0.05, 5.0e4),
         # luffing cylinder, -10 deg .. +60 deg.
-        "luffing": JointLimits(-0.1745, 1.0472, 0.03, 3.0e5),
+        "luffing": JointLimits(math.radians(-10.0), math.radians(60.0), 0.03, 3.0e5),
         # luffing boom translation cylinder, 2.0 m stroke inside the 2.3 m boom.
         "boom_translation": JointLimits(0.0, 2.0, 0.10, 5.0e4),
         # hook-distance telescope: hook spacing d7 + theta7 from 1.5 m to 2.7 m.

@@ -12,7 +12,11 @@ frame; Jacobians map ``dq`` to a 6-D spatial velocity ``[v; w]``.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import sys
+import tempfile
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -82,10 +86,11 @@ class Manipulator:
         target = Path(path) if path is not None else default_urdf_path()
         if not target.is_file():
             raise MalformedFile(f"URDF {target} does not exist")
-        try:
-            model = pin.buildModelFromUrdf(str(target))
-        except (RuntimeError, ValueError) as exc:
-            raise MalformedFile(f"Pinocchio cannot read URDF {target}: {exc}") from exc
+        with _native_stderr() as native:
+            try:
+                model = pin.buildModelFromUrdf(str(target))
+            except (RuntimeError, ValueError) as exc:
+                raise MalformedFile(f"Pinocchio cannot read URDF {target}: {_first_error(native()) or exc}") from exc
         return cls(model, str(target))
 
     @classmethod
@@ -95,10 +100,11 @@ class Manipulator:
         Raises:
             MalformedFile: Pinocchio cannot parse the text.
         """
-        try:
-            model = pin.buildModelFromXML(urdf_xml)
-        except (RuntimeError, ValueError) as exc:
-            raise MalformedFile(f"Pinocchio cannot read {source}: {exc}") from exc
+        with _native_stderr() as native:
+            try:
+                model = pin.buildModelFromXML(urdf_xml)
+            except (RuntimeError, ValueError) as exc:
+                raise MalformedFile(f"Pinocchio cannot read {source}: {_first_error(native()) or exc}") from exc
         return cls(model, source)
 
     @classmethod
@@ -280,6 +286,44 @@ class Manipulator:
         except KeyError as exc:
             raise UnknownName(f"{self.source} is not the bushing manipulator: no joint {exc}") from None
         return Dimensions(h1=float(h1), h5=float(h5), d5=float(d5), d6=float(d6), a7=float(a7), d7=float(d7))
+
+
+@contextlib.contextmanager
+def _native_stderr() -> Iterator[Callable[[], str]]:
+    """Collect what native code (urdfdom) writes to file descriptor 2 inside the block.
+
+    urdfdom prints its parse errors straight to fd 2; they become part of our one-line error
+    instead. Whatever was collected is passed on to ``sys.stderr`` when the block succeeds.
+    """
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as tmp:
+        os.dup2(tmp.fileno(), 2)
+        restored = False
+
+        def collected() -> str:
+            nonlocal restored
+            if not restored:
+                os.dup2(saved, 2)
+                restored = True
+            tmp.seek(0)
+            return tmp.read().decode("utf-8", errors="replace")
+
+        try:
+            yield collected
+        finally:
+            text = collected()
+            os.close(saved)
+        if text:
+            sys.stderr.write(text)
+
+
+def _first_error(text: str) -> str:
+    """The first urdfdom ``Error:`` message in ``text`` (without the source location), or ``""``."""
+    for line in text.splitlines():
+        if line.strip().startswith("Error:"):
+            return line.strip()[len("Error:"):].strip()
+    return ""
 
 
 def joint_kind(joint: pin.JointModel) -> str:
