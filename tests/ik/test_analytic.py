@@ -11,6 +11,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from bushing_pin.dimensions import JOINT_NAMES, ManipulatorSpec
 from bushing_pin.errors import InvalidParameter, Unreachable
 from bushing_pin.ik import solve, solve_pose
 from bushing_pin.ik.geometry import geometry_of
@@ -18,8 +19,9 @@ from tests.ik.conftest import chassis_for
 
 TOL = 1e-9  # m and rad, the tolerance
 
-LOWER = (-1.0, -0.25, 0.0, -2.967, -0.1745, 0.0, 0.0)  # only to build hypothesis ranges; checked below
-UPPER = (1.5, 1.75, 1.2, 2.967, 1.0472, 2.0, 1.2)
+_SPEC = ManipulatorSpec()  # the limits the URDF was rendered from, to build hypothesis ranges; checked below
+LOWER = tuple(_SPEC.limits[j].lower for j in JOINT_NAMES)
+UPPER = tuple(_SPEC.limits[j].upper for j in JOINT_NAMES)
 
 
 def test_hypothesis_ranges_are_the_model_limits(arm):
