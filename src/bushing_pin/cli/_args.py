@@ -17,7 +17,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from bushing_pin.errors import InvalidParameter
-from bushing_pin.scan.units import parse_angle, parse_length
+from bushing_pin.units import parse_angle, parse_length
 
 
 def _float(text: str) -> float:

@@ -7,7 +7,7 @@ import math
 import pytest
 
 from bushing_pin.errors import InvalidParameter
-from bushing_pin.scan.units import parse_angle, parse_length
+from bushing_pin.units import parse_angle, parse_length
 
 
 @pytest.mark.parametrize("text, value", [("0.2mm", 2e-4), ("0.0002", 2e-4), ("1 cm", 0.01), ("5um", 5e-6),
