@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import io
 import os
 from pathlib import Path
 
 import numpy as np
 
 from bushing_pin.io import atomic_write_bytes
+from bushing_pin.plotting import png_bytes
 
 
 def error_plot_png(before: np.ndarray, after: np.ndarray, floor: float | None = None,
@@ -43,9 +43,7 @@ def error_plot_png(before: np.ndarray, after: np.ndarray, floor: float | None = 
     ax2.set_ylabel(f"calibrated {quantity} (mm)")
     ax2.set_xlabel("held-out measurement (index)")
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    return buf.getvalue()
+    return png_bytes(fig)
 
 
 def write_error_plot(path: str | os.PathLike[str], before: np.ndarray, after: np.ndarray,

@@ -6,11 +6,10 @@ Rendered with matplotlib's Agg backend to bytes; the caller writes them with
 
 from __future__ import annotations
 
-import io
-
 import numpy as np
 
 from bushing_pin.load.repeatability import RepeatabilityReport
+from bushing_pin.plotting import png_bytes
 
 
 def _offsets(report: RepeatabilityReport, k: int, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -75,6 +74,4 @@ def repeatability_png(reports: list[RepeatabilityReport], compensated: dict[str,
     ax2.grid(alpha=0.3)
     ax2.set_ylim(bottom=0.0)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi)
-    return buf.getvalue()
+    return png_bytes(fig, dpi=dpi)

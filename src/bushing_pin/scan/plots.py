@@ -8,13 +8,13 @@ outliers and any systematic misfit at a glance.
 
 from __future__ import annotations
 
-import io
 import os
 from pathlib import Path
 
 import numpy as np
 
 from bushing_pin.io import atomic_write_bytes
+from bushing_pin.plotting import png_bytes
 from bushing_pin.scan.cylinder import CylinderFit
 
 _MAX_SCATTER = 5000
@@ -94,9 +94,7 @@ def render_fit_png(
     ax2.set_title(f"RMS {fit.rms * 1e3:.4f} mm, {fit.n_inliers}/{fit.n_points} inliers")
     fig.suptitle(title)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    return buf.getvalue()
+    return png_bytes(fig)
 
 
 def save_fit_png(path: str | os.PathLike[str], points: np.ndarray, fit: CylinderFit,

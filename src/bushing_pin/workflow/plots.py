@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import io
-
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from bushing_pin.plotting import png_bytes
 from bushing_pin.workflow.plan import ReplacementPlan
 from bushing_pin.workflow.states import STATES
 
@@ -17,10 +16,9 @@ _STATE_COLORS = dict(zip(STATES[1:], ("#fde9c9", "#d6ecfa", "#fbd5d5", "#dcf5dc"
 
 
 def _png(fig: plt.Figure) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    data = png_bytes(fig, dpi=110, bbox_inches="tight")
     plt.close(fig)
-    return buf.getvalue()
+    return data
 
 
 def joints_png(plan: ReplacementPlan, joint_names: tuple[str, ...], kinds: tuple[str, ...]) -> bytes:
