@@ -35,6 +35,25 @@ def _share_dir(name: str) -> Path:
     raise FileNotFoundError(f"bushing-pin data folder {name!r} not found next to {_PACKAGE_DIR}")
 
 
+def source_checkout(folder: str | os.PathLike[str] | None = None) -> Path | None:
+    """The bushing-pin source checkout that ``folder`` (default: the current folder) is, or ``None``.
+
+    A checkout holds the template (``xacro/bushing_manipulator.urdf.xacro``) and the committed ``urdf/``.
+    """
+    root = Path(folder) if folder is not None else Path.cwd()
+    return root if (root / "xacro" / XACRO_NAME).is_file() and (root / "urdf").is_dir() else None
+
+
+def default_output_path() -> Path:
+    """Where ``bushing-pin urdf`` writes by default: never into the installed package.
+
+    ``urdf/bushing_manipulator.urdf`` when the current folder is a source checkout (the committed
+    file, regenerated), else ``bushing_manipulator.urdf`` in the current folder.
+    """
+    root = source_checkout()
+    return (root / "urdf" / URDF_NAME) if root is not None else Path(URDF_NAME)
+
+
 def xacro_path() -> Path:
     """Path of the main xacro template."""
     return _share_dir("xacro") / XACRO_NAME
@@ -78,7 +97,7 @@ def write_urdf(path: str | os.PathLike[str] | None = None, spec: ManipulatorSpec
     """Render and write the URDF atomically.
 
     Args:
-        path: destination; default the committed ``urdf/`` file.
+        path: destination; default :func:`default_output_path` (never the installed package's copy).
         spec: dimensions and limits; default :class:`ManipulatorSpec()`.
 
     Returns:
@@ -87,7 +106,7 @@ def write_urdf(path: str | os.PathLike[str] | None = None, spec: ManipulatorSpec
     Raises:
         InvalidParameter: the destination folder does not exist.
     """
-    target = Path(path) if path is not None else default_urdf_path()
+    target = Path(path) if path is not None else default_output_path()
     if target.is_dir():
         raise InvalidParameter(f"output {target} is a folder; give a file name")
     text = render_urdf(spec or ManipulatorSpec())

@@ -16,7 +16,8 @@ from dataclasses import dataclass
 from typing import cast
 
 import numpy as np
-import scipy.linalg
+
+from bushing_pin.decisions import argbest
 
 
 @dataclass(frozen=True)
@@ -87,6 +88,41 @@ def column_basis(
     return ColumnBasis(rank=rank, base=base, live=live_mask, singular_values=s, combinations=coef)
 
 
+def pivoted_columns(M: np.ndarray, limit: int, floor: float = 0.0) -> list[int]:
+    """Greedy column pivoting (the pivot order of QR with column pivoting), with ties broken by index.
+
+    At each step the column with the largest norm after projecting out the columns already chosen is
+    taken; norms within :data:`~bushing_pin.decisions.TIE_RTOL` of the largest count as equal and the
+    lowest index wins, so the choice does not depend on the BLAS kernel's rounding (LAPACK's ``geqp3``
+    takes the first of equal norms *as rounded*: unit-scaled columns all tie at the first pivot).
+    Projection by classical Gram-Schmidt applied twice (orthogonal to working precision).
+
+    Args:
+        M: ``(k, n)`` columns to choose from.
+        limit: at most this many columns.
+        floor: stop when the best remaining norm is at or below this (same unit as the columns).
+
+    Returns:
+        Column indices in the order chosen.
+    """
+    W = np.array(M, dtype=float, copy=True)
+    chosen: list[int] = []
+    Q = np.zeros((W.shape[0], 0))
+    for _ in range(min(limit, W.shape[1], W.shape[0])):
+        norms = np.sqrt(np.einsum("ij,ij->j", W, W))
+        norms[chosen] = -np.inf
+        k = argbest(norms)
+        if not norms[k] > floor:
+            break
+        q = W[:, k] - Q @ (Q.T @ W[:, k])
+        q = q - Q @ (Q.T @ q)
+        q /= np.linalg.norm(q)
+        Q = np.column_stack([Q, q])
+        W = W - np.outer(q, q @ W)
+        chosen.append(k)
+    return chosen
+
+
 def _pivots(Rn: np.ndarray, rank: int, groups: np.ndarray | None, priority: Sequence[str]) -> np.ndarray:
     """Indices (into ``Rn``'s columns) of ``rank`` independent columns, group by group when given."""
     if rank == 0:
@@ -99,12 +135,8 @@ def _pivots(Rn: np.ndarray, rank: int, groups: np.ndarray | None, priority: Sequ
             if cols.size == 0 or len(kept) >= rank:
                 continue
             resid = Rn[:, cols] - Qk @ (Qk.T @ Rn[:, cols])
-            _, Rg, piv = scipy.linalg.qr(resid, pivoting=True, mode="economic")
-            diag = np.abs(np.diag(Rg))
-            n_new = min(int(np.sum(diag > 1e-7)), rank - len(kept))
-            kept += [int(c) for c in cols[piv[:n_new]]]
+            kept += [int(cols[c]) for c in pivoted_columns(resid, rank - len(kept), floor=1e-7)]
             Qk, _ = np.linalg.qr(Rn[:, kept])
-    if len(kept) != rank:  # no groups, or a numerical corner case: one pivoted QR over all columns
-        _, _, piv = scipy.linalg.qr(Rn, pivoting=True, mode="economic")
-        kept = [int(c) for c in piv[:rank]]
+    if len(kept) != rank:  # no groups, or a numerical corner case: one pivoted pass over all columns
+        kept = pivoted_columns(Rn, rank)
     return np.array(kept, dtype=int)

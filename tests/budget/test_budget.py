@@ -43,9 +43,13 @@ def _stations(n: int = 1) -> Stations:
 
 # ---------------------------------------------------------------- the linear maps against the pipeline
 def test_the_fit_answers_a_scanner_twist_as_predicted(commissioned):
-    """Rebuild the bushing's cloud through a scanner turned by 0.2 mrad and moved by 0.2 mm (the same ranges
-    along other rays) and refit it (the same inliers, plain least squares): the axis moves as ``F_psi`` says,
-    judged where it matters, at both hole targets (the tilts are 1e-7 rad here, the shifts 0.1 mm): to 5 %."""
+    """Rebuild the bushing's cloud through a scanner turned and moved by ``+xi`` and by ``-xi`` (0.2 mrad,
+    0.2 mm: the same ranges along other rays) and refit the same objective (the same inliers, plain least
+    squares, the fit's own residual form: which points and which form are discrete choices the linear map
+    does not describe, the Monte Carlo does). The central difference has no second-order term, so it must
+    equal ``F_psi xi`` at both hole targets up to the third-order term and the solver's stopping tolerance
+    (a relative gradient of 1e-8, i.e. 1e-8 of the targets' standard errors): within 1 % of the predicted
+    change (measured: 1e-4)."""
     c, _, _ = commissioned
     fr = fit_response(c, hand_eye_response(c).A_x)
     Tf = target_jacobians(c, np.array([0.0]))[0][0]
@@ -56,11 +60,9 @@ def test_the_fit_answers_a_scanner_twist_as_predicted(commissioned):
     P, D = loc.points[keep], scan.directions[keep]
     local = np.einsum("kji,kj->ki", poses[:, :3, :3], P - poses[:, :3, 3])  # the point in the scanner frame
     rays = np.einsum("kji,kj->ki", poses[:, :3, :3], D)
-    base = fit_cylinder(P, directions=D, reference_direction=fit.direction, robust=False)
-    e1, e2 = perp_basis(base.direction)
-    rng = np.random.default_rng(0)
-    for _ in range(3):
-        xi = rng.normal(size=6) * 2e-4
+    e1, e2 = perp_basis(fit.direction)
+
+    def refit(xi):
         E = np.array(pin.exp6(pin.Motion(xi)).homogeneous)
         R = poses[:, :3, :3] @ E[:3, :3]
         o = poses[:, :3, 3] + poses[:, :3, :3] @ E[:3, 3]
@@ -69,24 +71,35 @@ def test_the_fit_answers_a_scanner_twist_as_predicted(commissioned):
             directions=np.einsum("kij,kj->ki", R, rays),
             reference_direction=fit.direction,
             robust=False,
+            residual=fit.residual,
         )
-        got = np.array(
+        assert moved.residual == fit.residual
+        dp = moved.point - fit.point
+        return np.array(
             [
                 moved.direction @ e1,
                 moved.direction @ e2,
-                (moved.point - base.point) @ e1
-                - (moved.direction @ e1) * ((moved.point - base.point) @ base.direction),
-                (moved.point - base.point) @ e2
-                - (moved.direction @ e2) * ((moved.point - base.point) @ base.direction),
-                moved.radius - base.radius,
+                dp @ e1 - (moved.direction @ e1) * (dp @ fit.direction),
+                dp @ e2 - (moved.direction @ e2) * (dp @ fit.direction),
+                moved.radius,
             ]
         )
+
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        xi = rng.normal(size=6) * 2e-4
+        got = 0.5 * (refit(xi) - refit(-xi))
         want = fr.F_psi @ xi
-        np.testing.assert_allclose(Tf @ got, Tf @ want, atol=0.05 * np.abs(Tf @ want).max())
+        np.testing.assert_allclose(Tf @ got, Tf @ want, atol=0.01 * np.abs(Tf @ want).max())
 
 
 def test_the_hand_eye_absorbs_calibration_errors_as_predicted(commissioned):
-    """Refit the hand-eye on a model whose chain is off by a small base-parameter step: ``A_x`` predicts it."""
+    """Refit the hand-eye on models whose chain is off by ``+dx`` and by ``-dx`` (a one-sigma step of the base
+    parameters) on the same returns (which returns graze is a discrete choice the linear map does not
+    describe; its jumps, about 0.1-0.3 standard errors, are the Monte Carlo's to measure): the central
+    difference equals ``A_x dx`` up to the third-order term and the Gauss-Newton form's neglect of the
+    residuals' curvature (measured: 1e-3 of the estimate's standard errors), so within 2 % of the standard
+    errors plus 2 % of the predicted change."""
     from bushing_pin.budget.commissioning import tracker_model
 
     c, _, _ = commissioned
@@ -98,16 +111,15 @@ def test_the_hand_eye_absorbs_calibration_errors_as_predicted(commissioned):
     dx[res.base_indices] = step
     psi = np.array(pin.exp6(pin.Motion(c.hand_eye.psi)).homogeneous)
 
-    def corrected(x):  # the commissioning's hand-eye correction on the model's own calibrated scanner
+    def refit(x):  # the commissioning's hand-eye correction on the model's own calibrated scanner
         m = tracker_model(chain, res.layout, x, "model")
-        return with_scanner(m, "lower_scanner", np.array(m.model.frames[m.frame_id("lower_scanner")].placement) @ psi)
+        m = with_scanner(m, "lower_scanner", np.array(m.model.frames[m.frame_id("lower_scanner")].placement) @ psi)
+        return fit_scanner(m, c.artefact_scan, c.prior, c.hand_eye.options, returns=c.hand_eye.kept).psi
 
-    again = fit_scanner(corrected(res.x + dx), c.artefact_scan, c.prior, c.hand_eye.options)
-    base = fit_scanner(corrected(res.x), c.artefact_scan, c.prior, c.hand_eye.options)
-    got = again.psi - base.psi
+    got = 0.5 * (refit(res.x + dx) - refit(res.x - dx))
     want = he.A_x @ step
     se = np.sqrt(np.diag(he.noise))
-    assert np.all(np.abs(got - want) < 0.1 * se + 0.05 * np.abs(want)), (got, want)
+    assert np.all(np.abs(got - want) < 0.02 * se + 0.02 * np.abs(want)), (got, want)
 
 
 def test_hole_targets_move_with_the_fit_and_the_scene_point(commissioned):

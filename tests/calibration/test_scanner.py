@@ -184,18 +184,23 @@ def test_one_station_of_a_sphere_leaves_a_rotation_free(arm, stations):
 
     It is a combination of ``ry`` and ``tx`` (turning about the sphere's centre 0.6 m ahead); one of them
     is kept at the model's value with the expected mounting error as its uncertainty, the rest estimated.
+    Every one of the eight stations, alone: the exactly free direction computes to an eigenvalue ratio of
+    1e-16-1e-15, and which station is tried must not let rounding decide between "free" and "determined"
+    (it once left four parameters undetermined at one station and NaN standard errors at another).
     """
     Q, st = stations
-    one = st == 0
     truth = mounted(arm, mount_error(5))
-    scan = simulate_artefact_scan(truth, DEFAULT_SPHERE, SCANNER, Q[one], st[one], SETTINGS, 0)
-    result = fit_scanner(arm, scan, ArtefactPrior.tracker(DEFAULT_SPHERE, TRACKER), HandEyeOptions(sigma=SIGMA))
     names = ("tx_m", "ty_m", "tz_m", "rx_rad", "ry_rad", "rz_rad")
-    kept = [n for n, u in zip(names, result.identifiability.undetermined) if u]
-    assert kept in (["ry_rad"], ["tx_m"])
-    assert "undetermined, kept at the model's value" in result.identifiability.summary()
-    i = 4 if kept == ["ry_rad"] else 0
-    assert result.psi[i] == 0.0 and result.std_errors[i] == pytest.approx(3e-3 if i == 4 else 2e-3)
+    for k in range(int(st.max()) + 1):
+        one = st == k
+        scan = simulate_artefact_scan(truth, DEFAULT_SPHERE, SCANNER, Q[one], st[one], SETTINGS, 0)
+        result = fit_scanner(arm, scan, ArtefactPrior.tracker(DEFAULT_SPHERE, TRACKER), HandEyeOptions(sigma=SIGMA))
+        kept = [n for n, u in zip(names, result.identifiability.undetermined) if u]
+        assert kept in (["ry_rad"], ["tx_m"]), (k, kept)
+        assert "undetermined, kept at the model's value" in result.identifiability.summary()
+        i = 4 if kept == ["ry_rad"] else 0
+        assert result.psi[i] == 0.0 and result.std_errors[i] == pytest.approx(3e-3 if i == 4 else 2e-3)
+        assert np.isfinite(result.std_errors).all()
 
 
 def test_a_horizontal_plate_alone_cannot_fix_the_translation_along_it(arm):

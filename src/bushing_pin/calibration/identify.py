@@ -41,6 +41,7 @@ from bushing_pin.calibration.params import ParameterLayout
 from bushing_pin.calibration.regressor import identifiability, regressor_rank
 from bushing_pin.calibration.residuals import Noise, marker_rows, residuals, rows_per_measurement
 from bushing_pin.calibration.result import LOSSES, CalibrationResult, Convergence, FitOptions
+from bushing_pin.decisions import argbest
 from bushing_pin.errors import ConvergenceError, DegenerateInput
 
 UNDETERMINED = 10.0  #: a base parameter whose standard error exceeds this times its expected size is dropped
@@ -253,7 +254,7 @@ def _determined_base(
         bad = np.flatnonzero(se > limit[keep])
         if bad.size == 0 or len(excluded) >= 12:  # (a dozen is a degenerate campaign: stop there)
             break
-        worst = int(bad[np.argmax(se[bad] / limit[keep][bad])])
+        worst = int(bad[argbest(se[bad] / limit[keep][bad])])
         excluded[keep[worst]] = float(se[worst])
         ident = None
     dropped = tuple(f"{layout.names[i]} (standard error {e:.3g})" for i, e in excluded.items())

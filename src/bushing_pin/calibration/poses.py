@@ -29,6 +29,7 @@ from bushing_pin.calibration.campaign import Campaign
 from bushing_pin.calibration.chain import Chain
 from bushing_pin.calibration.regressor import identifiability
 from bushing_pin.calibration.residuals import Noise, matrix_to_quat, residuals, rows_per_measurement
+from bushing_pin.decisions import argbest
 from bushing_pin.errors import InvalidParameter
 
 ANGLE_SCALE = 1.0  #: metres per radian when scaling angular parameters (the arm's reach is a few metres)
@@ -186,7 +187,7 @@ def select_poses(
         scores = np.full(C, -np.inf)
         idx = np.flatnonzero(free)
         scores[idx] = _candidate_scores(A, G, blocks, idx, step + 1, index if step + 1 >= m / r else "O1")
-        best = int(np.argmax(scores))
+        best = argbest(scores)  # ties (symmetric candidates): the lowest index
         chosen.append(best)
         free[best] = False
         A = A + G[best]
@@ -202,7 +203,7 @@ def select_poses(
             A_minus = A - G[out]
             idx = np.flatnonzero(free)
             scores = _candidate_scores(A_minus, G, blocks, idx, n, index)
-            k = int(np.argmax(scores))
+            k = argbest(scores)
             if scores[k] > current * (1 + 1e-12) + 1e-12:
                 new = int(idx[k])
                 free[out], free[new] = True, False

@@ -251,6 +251,8 @@ def fit_scanner(
     scan: ArtefactScan,
     prior: ArtefactPrior,
     options: HandEyeOptions | None = None,
+    *,
+    returns: np.ndarray | None = None,
 ) -> HandEyeResult:
     """Identify the scanner's placement on its link from artefact profiles (module docstring).
 
@@ -259,6 +261,8 @@ def fit_scanner(
         scan: the artefact profiles and their commanded configurations.
         prior: the artefact as the tracker measured it (W).
         options: noise and solver options.
+        returns: indices of the returns to fit, as they are (no grazing or outlier selection; e.g. a
+            previous fit's ``kept``, to compare two fits on the same data); default: selected here.
 
     Raises:
         DegenerateInput: too few returns, or the scans do not determine all six parameters (the message
@@ -272,6 +276,9 @@ def fit_scanner(
         t, _, u, n = every.evaluate(x0)
         cos = np.abs(np.einsum("ij,ij->i", n, u))
         seen = np.isfinite(t) & (cos >= options.min_cos)
+        if returns is not None:
+            seen = np.zeros(len(t), dtype=bool)
+            seen[np.asarray(returns, dtype=int)] = True
         rows = np.flatnonzero(seen)
         n_grazing = len(t) - len(rows)
         if len(rows) < 20:
@@ -284,7 +291,7 @@ def fit_scanner(
         free = np.concatenate([~fixed, np.ones(3, dtype=bool)])
         res, x, J = _solve(ranges, scan.ranges[rows], prior, x0, free, options)
         bad = np.abs(res.fun[: len(rows)]) > options.outlier_threshold
-        n_out = int(bad.sum()) if bad.sum() < len(rows) // 2 else 0
+        n_out = int(bad.sum()) if bad.sum() < len(rows) // 2 and returns is None else 0
         if n_out:
             rows, ranges = rows[~bad], ranges.subset(~bad)
             res, x, J = _solve(ranges, scan.ranges[rows], prior, x, free, options)

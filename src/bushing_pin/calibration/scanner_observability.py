@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bushing_pin.decisions import argbest
 from bushing_pin.errors import DegenerateInput
 
 #: Names (with units) of the six placement corrections, scanner frame.
@@ -63,6 +64,14 @@ class HandEyeIdentifiability:
         }
 
 
+#: Eigenvalue ratio (to the largest, of the scaled information) below which a direction counts as free.
+#: An exactly free combination computes to 1e-16-1e-15 (rounding of the normal equations); 1e-10 is five
+#: orders above that and means a standard error 1e5 times the best one's, far past "undetermined" (10x the
+#: expected mounting error) for any real excitation. One threshold for the rank and for the choice of the
+#: parameter to drop, so rounding cannot send the two down different branches.
+NULL_RTOL = 1e-10
+
+
 def marginal_information(info: np.ndarray, prior_covariance: np.ndarray) -> np.ndarray:
     """Information of ``psi`` (the first ``m - 3`` parameters) with the artefact's 3 marginalised (prior added)."""
     A = info[:-3, :-3]
@@ -90,7 +99,7 @@ def identifiability(
     ev, V = np.linalg.eigh(N)  # ascending
     s = np.sqrt(np.maximum(ev[::-1], 0.0))
     Vt = V[:, ::-1].T
-    rank = int(np.sum(s > 1e-8 * s[0])) if s.size and s[0] > 0 else 0
+    rank = int(np.sum(ev[::-1] > NULL_RTOL * ev[-1])) if ev.size and ev[-1] > 0 else 0
     std = np.full(6, np.inf)
     if rank == len(free):
         std[free] = np.sqrt(np.diag(np.linalg.inv(N))) * scale[free]
@@ -132,5 +141,5 @@ def determined(
         keep = np.concatenate([~fixed, np.ones(3, dtype=bool)])
         N = marginal_information((J.T @ J)[np.ix_(keep, keep)], prior_covariance) * np.outer(scale[free], scale[free])
         ev, V = np.linalg.eigh(N)
-        weakest = V[:, 0] if ev[0] <= 1e-16 * ev[-1] else np.sqrt(np.diag(np.linalg.pinv(N)))
-        fixed[free[int(np.argmax(np.abs(weakest)))]] = True
+        weakest = V[:, 0] if ev[0] <= NULL_RTOL * ev[-1] else np.sqrt(np.diag(np.linalg.pinv(N)))
+        fixed[free[argbest(np.abs(weakest))]] = True

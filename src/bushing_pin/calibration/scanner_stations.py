@@ -33,6 +33,7 @@ from bushing_pin.calibration.scanner import (
     marginal_information,
     simulate_artefact_scan,
 )
+from bushing_pin.decisions import argbest
 from bushing_pin.errors import DegenerateInput, InvalidParameter, MalformedFile
 from bushing_pin.model import Manipulator
 from bushing_pin.scan.profiler import ProfilerSettings
@@ -251,17 +252,16 @@ def select_stations(
     # the expected mounting error as the prior of psi: the first picks are judged by what they add to it
     psi_prior = np.diag(1.0 / np.array([EXPECTED_MOUNT_ERROR[0]] * 3 + [EXPECTED_MOUNT_ERROR[1]] * 3) ** 2)
     for _ in range(n):
-        best, best_val = -1, -np.inf
+        vals = np.full(len(infos), -np.inf)
         for k, info in enumerate(infos):
             if k in chosen:
                 continue
             sign, val = np.linalg.slogdet(marginal_information(total + info, prior.covariance) + psi_prior)
-            val = val if sign > 0 else -np.inf
-            if val > best_val:
-                best, best_val = k, val
+            vals[k] = val if sign > 0 else -np.inf
+        best = argbest(vals)  # symmetric stations tie exactly: the lowest index, on every CPU
         chosen.append(best)
         total = total + infos[best]
-        logdets.append(float(best_val))
+        logdets.append(float(vals[best]))
     M = marginal_information(total, prior.covariance)
     scale = np.sqrt(np.diag(np.linalg.inv(psi_prior)))
     ev = np.linalg.eigvalsh(M * np.outer(scale, scale))

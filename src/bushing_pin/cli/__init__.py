@@ -144,20 +144,38 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+#: A Sphinx cross-reference (``:func:`~bushing_pin.x.y```, ``:class:`Name```, ``:data:`X <a.b.X>```).
+_ROLE = re.compile(r":(?:[a-z]+:)?[a-z]+:`(?:~?([^`<]*?)\s*<[^`>]*>|~([\w.]*\.)?([^`]*)|([^`]*))`")
+
+
+def _role_text(m: re.Match[str]) -> str:
+    return m.group(1) or m.group(3) or m.group(4) or ""
+
+
+def plain(text: str) -> str:
+    """``text`` (a docstring) as a terminal shows it: reST literals and Sphinx roles become plain words.
+
+    ``:func:`~bushing_pin.pipeline.run_pipeline``` -> ``run_pipeline``, ````code```` -> ``code``.
+    """
+    return _ROLE.sub(_role_text, text).replace("``", "")
+
+
 def _finish(parser: argparse.ArgumentParser) -> None:
-    """Drop reST markup (````code````) from help texts; let every parser know its prog for error lines."""
+    """Plain help texts (no reST markup); let every parser know its prog for error lines."""
     for attr in ("description", "epilog"):
         text = getattr(parser, attr)
         if text:
-            setattr(parser, attr, text.replace("``", ""))
+            setattr(parser, attr, plain(text))
     parser.set_defaults(_prog=parser.prog)
     for action in parser._actions:
+        if action.help and action.help is not argparse.SUPPRESS:
+            action.help = plain(action.help)
         if isinstance(action, argparse._SubParsersAction):
             for child in action.choices.values():
                 _finish(child)
             for choice in action._choices_actions:
                 if choice.help:
-                    choice.help = choice.help.replace("``", "")
+                    choice.help = plain(choice.help)
 
 
 def _command_of(argv: Sequence[str]) -> str | None:

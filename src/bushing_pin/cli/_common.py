@@ -20,7 +20,10 @@ def add_urdf_option(parser: argparse.ArgumentParser) -> None:
         "--urdf",
         type=input_file,
         default=None,
-        help="the model: nominal or calibrated URDF (default: urdf/bushing_manipulator.urdf)",
+        help=(
+            "the model: nominal or calibrated URDF "
+            "(default: the packaged nominal model; `bushing-pin urdf` writes a copy)"
+        ),
     )
 
 
@@ -31,7 +34,8 @@ def add_model_options(parser: argparse.ArgumentParser, *, simulates: bool) -> No
         "--scene",
         type=Path,  # the scene reader tells a folder, a device and a missing file apart itself
         default=None,
-        help="scene YAML (m, in its reference frame, default base_link; default: the packaged default_scene.yaml)",
+        help="scene YAML (m, in its reference frame, default base_link; default: the packaged scene, which "
+        "`bushing-pin info --scene` prints)",
     )
     if simulates:
         parser.add_argument(

@@ -1,14 +1,15 @@
-"""``bushing-pin demo``: the main job (``scripts/run`` with no arguments).
+"""``bushing-pin demo``: the main job, a whole simulated commissioning and replacement.
 
-Runs :func:`bushing_pin.pipeline.run_pipeline`: regenerates the URDF, draws a true
-robot (the world) and calibrates the model against it with a tracker campaign of a
-6-DoF probe on each hook and on the lower scanner, lets the true robot scan the
-bushing at the calibrated model's commands, fits it, aims both hooks with the
-calibrated model, checks the load repeatability, plans and collision-checks the five
-states on the calibrated model, and judges both true hooks against the true holes,
-with the nominal model alongside. Writes a report folder: ``summary.json`` (SI units;
+Runs :func:`bushing_pin.pipeline.run_pipeline`: renders the nominal URDF from the xacro (in
+memory), draws a true robot (the world) and calibrates the model against it with a tracker
+campaign of reflectors on both hooks and the lower scanner, places the scanner by its hand-eye
+calibration on a tracker-measured sphere, lets the true robot scan the bushing at the
+calibrated model's commands, fits it, aims both hooks with the calibrated model, checks the load
+repeatability, plans and collision-checks the five states on the calibrated model, judges both
+true hooks against the true holes (the nominal model alongside), and gives the uncertainty
+budget and the GO / NO-GO. Writes a report folder: ``summary.json`` (SI units;
 ``landing_error_m`` holds each true hook's distance from its true hole at hook-up),
-``true.urdf``, ``calibrated.urdf``, PNG figures and ``workflow.html``. A step that
+``nominal.urdf``, ``true.urdf``, ``calibrated.urdf``, PNG figures and ``workflow.html``. A step that
 fails is recorded and the next steps go on with what there is; the exit status is 1 if
 any step failed. The folder is complete or absent: it is built beside the target and
 renamed into place at the end.
@@ -54,7 +55,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--urdf",
         type=Path,
         default=None,
-        help="nominal URDF to start from instead of regenerating urdf/bushing_manipulator.urdf from the xacro",
+        help="nominal URDF to start from instead of rendering the packaged xacro template",
     )
     p.add_argument(
         "--scene",

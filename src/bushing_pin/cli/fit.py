@@ -33,7 +33,7 @@ EXAMPLES = """examples:
   bushing-pin fit cloud.csv --incidence-exponent 1
 
 a real scan without rays, sensor at the origin of its frame (e.g. a PCD from PCL):
-  fit tests/data/mug_stereo.pcd --viewpoint 0 0 0 --incidence-exponent 1
+  bushing-pin fit mug.pcd --viewpoint 0 0 0 --incidence-exponent 1
 
 file formats: PLY (ascii or binary; vertex x y z in m, optional profile, vx vy vz),
 CSV with a header row (x,y,z[,profile][,vx,vy,vz]; '#' lines are comments),

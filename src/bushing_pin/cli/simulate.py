@@ -28,7 +28,7 @@ tipping load at a 1 % floor tilt) or needs more than a joint's effort limit
 scene's, e.g. --scene heavy.yaml with "bushing: {mass: 6000}").
 With --allow-collision it is reported, still written, and the exit status is 1.
 --scene takes a YAML file holding only the keys it changes, e.g. "wall: {y: 4.5}"
-(see src/bushing_pin/scene/default_scene.yaml for every key).
+(`bushing-pin info --scene` prints the packaged scene with every key).
 The world (--true-urdf, default the model itself, and the scene) executes the commands and
 is judged; the software acts on the model (--urdf) and its estimates only. The JSON's
 landing_error_m gives each true hook's distance from its true hole at hook-up (m).

@@ -7,11 +7,11 @@ import sys
 from pathlib import Path
 
 from bushing_pin.cli._args import check_outputs, commit_outputs
-from bushing_pin.description import default_urdf_path, is_stale, write_urdf
+from bushing_pin.description import URDF_NAME, default_output_path, is_stale, write_urdf
 from bushing_pin.dimensions import ManipulatorSpec
 
 EXAMPLES = """examples:
-  bushing-pin urdf                      # rewrite urdf/bushing_manipulator.urdf
+  bushing-pin urdf                      # write ./bushing_manipulator.urdf (urdf/ in a checkout)
   bushing-pin urdf --check              # exit 1 if the committed URDF is stale
   bushing-pin urdf -o arm.urdf --set h5=1.65 --set boom_translation.upper=2.4
 
@@ -36,7 +36,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument(
-        "-o", "--output", type=Path, default=None, help=f"output file (default: {default_urdf_path().name} in urdf/)"
+        "-o",
+        "--output",
+        type=Path,
+        default=None,
+        help=f"output file (default: urdf/{URDF_NAME} in a bushing-pin source checkout, else ./{URDF_NAME}; "
+        "never the installed package's copy)",
     )
     p.add_argument(
         "--set",
@@ -55,7 +60,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Render (or check) the URDF; returns the exit status."""
     spec = ManipulatorSpec().with_overrides(args.assignments)
-    target = args.output or default_urdf_path()
+    target = args.output or default_output_path()
     if args.check:
         again = (
             "bushing-pin urdf"

@@ -42,6 +42,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg.lapack import dposv as _dposv
 
+from bushing_pin.decisions import argbest
 from bushing_pin.ik.boxstep import null_space_step
 from bushing_pin.ik.direction import direction_task
 from bushing_pin.ik.target import as_configuration, as_direction, as_fix, as_position, as_rotation
@@ -292,7 +293,7 @@ class NumericIk:
                 R = self.kin.placement(trial, self.fid).rotation
                 scores[n] = R[:, 1] @ b_target if rotation is None else np.trace(R.T @ rotation)
         out = q.copy()
-        out[idx] = grid[int(np.argmax(scores))]
+        out[idx] = grid[argbest(scores)]
         return out
 
     def _step(self, q: np.ndarray, J: np.ndarray, e: np.ndarray, fixed: np.ndarray, q_post: np.ndarray) -> np.ndarray:

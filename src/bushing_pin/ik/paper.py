@@ -74,7 +74,7 @@ def paper_ik(points: np.ndarray, dims: Dimensions, *, literal: bool = False) -> 
     x = P[:, 0]
     y = P[:, 1]
     z = P[:, 2]
-    p = [None, *P]  # 1-based like the paper
+    p = [np.full(3, np.nan), *P]  # 1-based like the paper (p[0] unused)
     boom = p[6] - p[5]
     boom_len = float(np.linalg.norm(boom))
     if boom_len < 1e-12:

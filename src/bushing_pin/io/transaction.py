@@ -111,6 +111,7 @@ class Outputs:
         self._unique(real, option, path)
         try:
             staging = Path(tempfile.mkdtemp(dir=real.parent, prefix=TMP_PREFIX, suffix=".tmp"))
+            os.chmod(staging, 0o777 & ~_umask())  # mkdtemp's 0700 is for its name race only: the user's umask
         except OSError as exc:
             raise OutputError(f"{option_label(option, path)}: {exc.strerror or exc}") from None
         self._folders[real] = _Folder(option, Path(os.fspath(path)), staging)

@@ -27,6 +27,7 @@ if TYPE_CHECKING:  # the steps import these when they run (start-up time of the 
 
 #: Files a complete report folder holds (``summary.json`` last).
 REPORT_FILES = (
+    "nominal.urdf",
     "true.urdf",
     "calibrated.urdf",
     "calibration_errors.png",

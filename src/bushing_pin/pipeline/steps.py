@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
@@ -24,17 +25,27 @@ def _landing_text(errors: dict[str, float]) -> str:
 
 # ------------------------------------------------------------------ steps
 def step_urdf(run: Run) -> StepResult:
-    """Regenerate the URDF from the xacro (or load the given one) and the scene."""
-    from bushing_pin.description import write_urdf
+    """Render the URDF from the xacro in memory (or load the given one) and the scene.
+
+    The model the run starts from goes into the report as ``nominal.urdf`` either way.
+    """
+    from bushing_pin.description import URDF_NAME, render_urdf
 
     opts = run.options
     run.scene = dataclasses.replace(load_scene(opts.scene), frame=TRACKER_FRAME)
     if opts.urdf is not None:
         run.nominal = Manipulator.from_urdf(opts.urdf)
-        return StepResult({"urdf": str(opts.urdf), "regenerated": False, "scene_frame": run.scene.frame})
-    path = write_urdf()
-    run.nominal = Manipulator.from_urdf(path)
-    return StepResult({"urdf": path.name, "regenerated": True, "scene_frame": run.scene.frame})
+        given = run.nominal.urdf_xml or Path(opts.urdf).read_text(encoding="utf-8")
+        return StepResult(
+            {"urdf": str(opts.urdf), "regenerated": False, "scene_frame": run.scene.frame},
+            files={"nominal.urdf": given},
+        )
+    text = render_urdf()  # in memory: a run never writes into the package or the checkout
+    run.nominal = Manipulator.from_xml(text, f"{URDF_NAME} (rendered from the xacro)")
+    return StepResult(
+        {"urdf": URDF_NAME, "regenerated": True, "scene_frame": run.scene.frame},
+        files={"nominal.urdf": text},
+    )
 
 
 def step_calibration(run: Run) -> StepResult:
@@ -286,7 +297,7 @@ def step_html(run: Run) -> StepResult:
 
 #: ``(name, what it does, function)`` in order.
 STEPS: tuple[tuple[str, str, Callable[[Run], StepResult]], ...] = (
-    ("urdf", "regenerate the URDF and load it", step_urdf),
+    ("urdf", "render the URDF from the xacro and load it", step_urdf),
     ("calibration", "true robot, position campaign (both hooks, scanner), identification", step_calibration),
     ("scanner", "the scanner's hand-eye on a tracker-measured sphere", step_scanner),
     ("scan", "the true robot scans, the calibrated model fits and aims both hooks", step_scan),

@@ -298,6 +298,7 @@ def fit_cylinder(
     reference_direction: np.ndarray | None = None,
     robust: bool = True,
     incidence_exponent: float = 0.0,
+    residual: str | None = None,
 ) -> CylinderFit:
     """Fit a circular cylinder to ``points`` by robust orthogonal-distance least squares.
 
@@ -318,6 +319,9 @@ def fit_cylinder(
             (:mod:`bushing_pin.scan.noise`; ray-aware fit only; 0 = constant range noise): the range
             residuals are weighted by ``|cos i|^2k``, ``cos i`` where each ray enters the current
             cylinder. Use the sensor's exponent: the fit is then maximum likelihood.
+        residual: with rays, the residual to minimise: ``"range"`` (exact), ``"range, first order"``, or
+            ``None`` (the exact one, the first-order form when the exact cost is too rough to converge).
+            Give a previous fit's ``residual`` to refit the same objective (e.g. to compare two fits).
 
     Returns:
         The :class:`CylinderFit` (frame of the input, metres).
@@ -329,6 +333,8 @@ def fit_cylinder(
         ConvergenceError: the polish did not meet its stopping rule within ``max_iterations``.
     """
     pts, dirs = _check_inputs(points, directions, trim, max_iterations, incidence_exponent)
+    if residual not in (None, "radial", "range", "range, first order"):
+        raise InvalidParameter(f"residual must be 'range', 'range, first order' or None, got {residual!r}")
     n = len(pts)
     centroid = pts.mean(axis=0)
     extent = float(np.ptp(pts, axis=0).max())
@@ -383,16 +389,19 @@ def fit_cylinder(
     P = pts[inliers]
     D = None if dirs is None else dirs[inliers]
     start = (p, d, R)
-    budget = max_iterations if D is None else min(max_iterations, EXACT_BUDGET)
-    p, d, R, it, reason, rel_g, (res, J) = _polish(P, D, start, centroid, scale, extent, budget, incidence_exponent)
-    iterations += it
-    residual = "radial" if D is None else "range"
-    if reason is None and D is not None:  # non-smooth range cost (grazing rays): first-order form
+    budget = max_iterations if D is None or residual == "range" else min(max_iterations, EXACT_BUDGET)
+    if residual == "range, first order" and D is not None:
+        reason = None
+    else:
+        p, d, R, it, reason, rel_g, (res, J) = _polish(P, D, start, centroid, scale, extent, budget, incidence_exponent)
+        iterations += it
+    form = "radial" if D is None else "range"
+    if reason is None and D is not None and residual != "range":  # non-smooth range cost (grazing rays)
         p, d, R, it, reason, rel_g, (res, J) = _polish(
             P, D, start, centroid, scale, extent, max_iterations, incidence_exponent, first_order=True
         )
         iterations += it
-        residual = "range, first order"
+        form = "range, first order"
     if reason is None:
         raise ConvergenceError(
             f"cylinder fit did not converge in {max_iterations} Levenberg-Marquardt iterations "
@@ -426,7 +435,7 @@ def fit_cylinder(
         iterations=iterations,
         converged=True,
         stop_reason=reason,
-        residual=residual,
+        residual=form,
         relative_gradient=rel_g,
         n_inner=0 if inner is None else int(inner.sum()),
         inner=inner,

@@ -21,6 +21,7 @@ from typing import Protocol
 
 import numpy as np
 
+from bushing_pin.decisions import argbest
 from bushing_pin.dimensions import JOINT_NAMES
 from bushing_pin.errors import EffortLimitError, StabilityError
 from bushing_pin.io import q_json
@@ -342,22 +343,22 @@ def _summarise(name: str, rows: list[tuple[TimedSegment, StaticsSeries, float]],
         return s, k, _where(seg, k, t0)
 
     margin = stack(lambda s: s.stability.margin)
-    s, k, w = at(int(np.argmin(margin)))
+    s, k, w = at(argbest(margin, maximise=False))
     min_margin = (float(margin.min()), s.stability.polygon.edges[int(s.stability.margin_edge[k])], w)
     angle = stack(lambda s: s.stability.force_angle)
-    s, k, w = at(int(np.argmin(angle)))
+    s, k, w = at(argbest(angle, maximise=False))
     min_angle = (float(angle.min()), s.stability.polygon.edges[int(s.stability.force_angle_edge[k])], w)
     util = stack(lambda s: s.stability.utilisation)
-    max_util = (float(util.max()), at(int(np.argmax(util)))[2])
+    max_util = (float(util.max()), at(argbest(util))[2])
     reactions = stack(lambda s: s.reactions)  # (N, k), NaN where tipping
     worst = np.where(np.isfinite(reactions), reactions, -np.inf)
-    i, support = np.unravel_index(int(np.argmax(worst)), worst.shape)
+    i, support = np.unravel_index(argbest(worst.ravel()), worst.shape)
     s, _, w = at(int(i))
     max_reaction = (float(worst[i, support]), s.support_names[int(support)], w)
     lifted_any = np.asarray(stack(lambda s: s.lifted).any(axis=0))
     lifted = tuple(n for n, x in zip(rows[0][1].support_names, lifted_any) if x)
     efforts = np.abs(stack(lambda s: s.efforts))
-    peak_at = np.argmax(efforts, axis=0)
+    peak_at = [argbest(column) for column in efforts.T]  # plateaus: their first sample
     carried = stack(lambda s: np.where(s.carried, s.stability.tipping_load_tilted, np.inf))
     return StateStatics(
         state=name,

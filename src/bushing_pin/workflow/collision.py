@@ -42,6 +42,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from bushing_pin.decisions import TIE_RTOL, argbest
 from bushing_pin.errors import CollisionError, InvalidParameter
 from bushing_pin.model import Manipulator, joint_kind
 from bushing_pin.scene.hall import Box, Cylinder, Scene, Shape, Sphere, urdf_ground_z
@@ -126,6 +127,16 @@ class _Work:
     samples: int = 0
     bisections: int = 0
     max_step: float = 0.0
+
+
+@dataclass
+class _Closest:
+    """The closest approach found so far: distance (m), pair (geometry indices), time (s), configuration."""
+
+    distance: float
+    pair: tuple[int, int]
+    time: float
+    q: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -406,15 +417,15 @@ class CollisionChecker:
         """
         q = np.asarray(q, dtype=float)
         t = np.asarray(t, dtype=float)
-        best = [np.inf, (0, 0), 0.0, q[0]]
+        best = _Closest(np.inf, (0, 0), 0.0, q[0])
         work = _Work()
 
         def evaluate(qk: np.ndarray, tk: float) -> tuple[np.ndarray, np.ndarray]:
             dist = self.distances(qk, mode)
             work.samples += 1
-            k = int(np.argmin(dist))
-            if dist[k] < best[0]:
-                best[:] = [float(dist[k]), tuple(self.pairs[k]), tk, qk.copy()]
+            k = argbest(dist, maximise=False)  # equal distances (symmetric pairs): the first pair
+            if dist[k] < best.distance - TIE_RTOL:  # a plateau: its first sample, on every CPU
+                best.distance, best.pair, best.time, best.q = float(dist[k]), tuple(self.pairs[k]), tk, qk.copy()
             if dist[k] < self.margin:
                 raise self._refusal(state, label, t, q, tk, qk, dist, k, mode)
             return dist, self._levers(qk)
@@ -443,6 +454,6 @@ class CollisionChecker:
             d_next, l_next = evaluate(q[k], float(t[k]))
             certify(q[k - 1], float(t[k - 1]), d_prev, l_prev, q[k], float(t[k]), d_next, l_next, 0)
             d_prev, l_prev = d_next, l_next
-        a, b = (self.names[g] for g in best[1])
-        clear = Clearance(best[0], (a, b), state, label, best[2], tuple(float(x) for x in best[3]))
+        a, b = (self.names[g] for g in best.pair)
+        clear = Clearance(best.distance, (a, b), state, label, best.time, tuple(float(x) for x in best.q))
         return SegmentCheck(clear, work.samples, work.bisections, work.max_step)
