@@ -47,7 +47,7 @@ from bushing_pin.calibration.selection import DEFAULT_CANDIDATES, MAP_CANDIDATE,
 from bushing_pin.calibration.validate import held_out_errors, observation_jacobian
 from bushing_pin.description import default_urdf_path
 from bushing_pin.example_robots import robots_dir
-from bushing_pin.model import load_model
+from bushing_pin.urdf_read import load_model
 
 NOISE = Noise(sigma=5e-5, sigma_rot=1e-4)
 EXACT = Noise(sigma=1e-300, sigma_rot=1e-300)

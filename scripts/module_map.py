@@ -1,10 +1,11 @@
 #!/usr/bin/env python3
-"""Regenerate the README's module map from the package layout (each module's docstring summary).
+"""Regenerate the module map from the package layout (each module's docstring summary).
 
 Usage: ``python scripts/module_map.py`` rewrites the block between ``<!-- module-map:start -->`` and
-``<!-- module-map:end -->`` in README.md; ``--check`` exits 1 when the README is stale (the tests run
-it). The summary of a module is the summary line of its docstring, so the map cannot drift from
-the code: renaming, adding or removing a module changes it.
+``<!-- module-map:end -->`` in every document that has one (README.md, docs/architecture.md; at least
+one must); ``--check`` exits 1 when one is stale (the tests run it). The summary of a module is the
+summary line of its docstring, so the map cannot drift from the code: renaming, adding or removing a
+module changes it.
 """
 
 from __future__ import annotations
@@ -17,6 +18,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "src" / "bushing_pin"
 README = ROOT / "README.md"
+#: The documents that may hold the module map.
+DOCUMENTS = (README, ROOT / "docs" / "architecture.md")
 START, END = "<!-- module-map:start -->", "<!-- module-map:end -->"
 
 
@@ -43,28 +46,34 @@ def rows() -> list[str]:
 def rendered(readme: str) -> str:
     """``readme`` with the block between the markers replaced by the generated table."""
     if START not in readme or END not in readme:
-        raise SystemExit(f"README.md has no {START} ... {END} block")
+        raise SystemExit(f"the document has no {START} ... {END} block")
     head, rest = readme.split(START, 1)
     _, tail = rest.split(END, 1)
     return head + START + "\n" + "\n".join(rows()) + "\n" + END + tail
 
 
 def main() -> int:
-    """Rewrite or check the README."""
+    """Rewrite or check every document that holds the module map."""
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--check", action="store_true", help="exit 1 if the README's module map is stale")
+    ap.add_argument("--check", action="store_true", help="exit 1 if a document's module map is stale")
     args = ap.parse_args()
-    text = README.read_text(encoding="utf-8")
-    new = rendered(text)
-    if args.check:
-        if new != text:
-            print("README.md module map is stale: run python scripts/module_map.py", file=sys.stderr)
-            return 1
-        return 0
-    if new != text:
-        README.write_text(new, encoding="utf-8")
-        print("README.md: module map regenerated")
-    return 0
+    holders = [p for p in DOCUMENTS if p.is_file() and START in p.read_text(encoding="utf-8")]
+    if not holders:
+        print(f"no document holds a {START} ... {END} block", file=sys.stderr)
+        return 1
+    status = 0
+    for path in holders:
+        text = path.read_text(encoding="utf-8")
+        new = rendered(text)
+        name = path.relative_to(ROOT)
+        if args.check:
+            if new != text:
+                print(f"{name}: module map is stale: run python scripts/module_map.py", file=sys.stderr)
+                status = 1
+        elif new != text:
+            path.write_text(new, encoding="utf-8")
+            print(f"{name}: module map regenerated")
+    return status
 
 
 if __name__ == "__main__":

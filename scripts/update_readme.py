@@ -1,6 +1,7 @@
 """Regenerate the README's measured and derived blocks from today's code and run (none is typed by hand).
 
-Each block sits between ``<!-- BEGIN name -->`` and ``<!-- END name -->`` in README.md:
+Each block sits between ``<!-- BEGIN name -->`` and ``<!-- END name -->`` in README.md or a page of
+docs/ (the documentation site; a block may move between them, every document holding it is updated):
 
 * ``demo-output``: what ``scripts/run`` (``bushing-pin demo``) prints, from a fresh run;
 * ``demo-time``: that run's wall time;
@@ -9,7 +10,8 @@ Each block sits between ``<!-- BEGIN name -->`` and ``<!-- END name -->`` in REA
   limits on files and products of options, read from the modules that enforce them.
 
 Run from the repository root: ``.venv/bin/python scripts/update_readme.py [--only limits demo bench]``.
-``tests/test_readme.py`` fails when the ``limits`` block is stale (the other blocks hold timings).
+``tests/test_readme.py`` and ``tests/test_site.py`` fail when the ``limits`` block is stale (the other
+blocks hold timings).
 """
 
 from __future__ import annotations
@@ -28,11 +30,16 @@ ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
 
 
+def documents() -> list[Path]:
+    """README.md and every page of docs/ (sorted): where the blocks may live."""
+    return [README, *sorted((ROOT / "docs").rglob("*.md"))]
+
+
 def replace_block(text: str, name: str, body: str) -> str:
     """``text`` with the block ``name`` replaced by ``body`` (the markers kept)."""
     pattern = re.compile(rf"(<!-- BEGIN {re.escape(name)} -->)(.*?)(<!-- END {re.escape(name)} -->)", re.S)
     if not pattern.search(text):
-        raise SystemExit(f"README.md has no block {name!r} (<!-- BEGIN {name} --> ... <!-- END {name} -->)")
+        raise SystemExit(f"the document has no block {name!r} (<!-- BEGIN {name} --> ... <!-- END {name} -->)")
     return pattern.sub(lambda m: m.group(1) + body + m.group(3), text, count=1)
 
 
@@ -65,10 +72,13 @@ def _leaf_parsers(parser: argparse.ArgumentParser, prefix: str = ""):
 
 def limits_table() -> str:
     """Markdown: every option whose type states a range, and the limits on files and products."""
+    from bushing_pin.calibration import csvtable
     from bushing_pin.cli import build_parser
     from bushing_pin.cli import repeatability as rep_cli
     from bushing_pin.cli import scan as scan_cli
     from bushing_pin.dimensions import DIMENSION_RANGES, EFFORT_MAX, POSITION_RANGE, VELOCITY_MAX
+    from bushing_pin.io import structured
+    from bushing_pin.scan import pcd, ply
     from bushing_pin.scene.hall_yaml import MAX_SCENE_BYTES
     from bushing_pin.viz.player import MAX_FRAMES
 
@@ -88,6 +98,16 @@ def limits_table() -> str:
         f"| `repeatability` | `--samples` x `--iso-cycles` | at most {rep_cli.MAX_ISO_PATH_SAMPLES:,} |",
         f"| `simulate`, `demo` | animation frames of the page | at most {MAX_FRAMES:,} |",
         f"| `--scene` | scene YAML file | at most {MAX_SCENE_BYTES:,} bytes |",
+        f"| `--scene`, `--fixed-joints`, `--artefact` | YAML / JSON file | at most {structured.MAX_YAML_BYTES:,} "
+        f"bytes, {structured.MAX_YAML_DEPTH} levels of nesting, {structured.MAX_YAML_ALIASES} aliases, "
+        f"{structured.MAX_YAML_NODES:,} values with the aliases expanded, integers of {structured.MAX_INT_DIGITS} "
+        "digits; plain tags only |",
+        f"| `calibrate fit`, `--joints`, `--held-out`, `--campaign`, `--configurations` | campaign CSV | at most "
+        f"{csvtable.MAX_CAMPAIGN_BYTES:,} bytes, {csvtable.MAX_CAMPAIGN_ROWS:,} data rows, "
+        f"{csvtable.MAX_CAMPAIGN_COLUMNS:,} columns; cells of magnitude <= {csvtable.ABSURD:g} |",
+        f"| `fit`, `calibrate scanner fit` | point cloud (PLY, CSV, PCD) | at most {ply.MAX_CLOUD_BYTES:,} bytes and "
+        f"{ply.MAX_CLOUD_POINTS:,} points (a larger cloud is refused, not decimated); PCD COUNT <= "
+        f"{pcd.MAX_FIELD_COUNT:,} |",
         "| `--set` | dimensions (m) | "
         + ", ".join(f"{k} {lo:g}..{hi:g}" for k, (lo, hi) in DIMENSION_RANGES.items())
         + " |",
@@ -130,21 +150,35 @@ def bench_startup() -> str:
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Regenerate the README's derived blocks (all, or those named by ``--only``)."""
+    """Regenerate the derived blocks (all, or those named by ``--only``) wherever they are."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--only", nargs="+", choices=("limits", "demo", "bench"), default=("limits", "demo", "bench"))
     args = p.parse_args(argv)
-    text = README.read_text(encoding="utf-8")
+    bodies: dict[str, str] = {}
     if "limits" in args.only:
-        text = replace_block(text, "limits", limits_table())
+        bodies["limits"] = limits_table()
     if "demo" in args.only:
         out, seconds = demo_run()
-        text = replace_block(text, "demo-output", "\n```\n" + out.rstrip("\n") + "\n```\n")
-        text = replace_block(text, "demo-time", f"{seconds:.0f} s")
+        bodies["demo-output"] = "\n```\n" + out.rstrip("\n") + "\n```\n"
+        bodies["demo-time"] = f"{seconds:.0f} s"
     if "bench" in args.only:
-        text = replace_block(text, "bench-startup", bench_startup())
-    README.write_text(text, encoding="utf-8")
-    print(f"updated {README.relative_to(ROOT)}: {', '.join(args.only)}")
+        bodies["bench-startup"] = bench_startup()
+    found = dict.fromkeys(bodies, 0)
+    for path in documents():
+        text = path.read_text(encoding="utf-8")
+        new = text
+        for name, body in bodies.items():
+            if f"<!-- BEGIN {name} -->" in new:
+                new = replace_block(new, name, body)
+                found[name] += 1
+        if new != text:
+            path.write_text(new, encoding="utf-8")
+            print(f"updated {path.relative_to(ROOT)}")
+    missing = [name for name, n in found.items() if n == 0]
+    if missing:
+        raise SystemExit(
+            f"no document holds the block(s) {', '.join(missing)} (<!-- BEGIN name --> ... <!-- END name -->)"
+        )
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@ import pytest
 
 from bushing_pin.errors import InvalidParameter, OutputError
 from bushing_pin.io import (
+    MANIFEST,
     Outputs,
     atomic_write_text,
     check_output_file,
@@ -173,12 +174,12 @@ def test_report_folder_is_complete_or_absent(tmp_path):
         (staging / "a.png").write_bytes(b"png")
         assert not target.exists()
         (staging / "summary.json").write_text("{}")
-    assert _listing(target) == ["a.png", "summary.json"] and _listing(tmp_path) == ["report"]
+    assert _listing(target) == [MANIFEST, "a.png", "summary.json"] and _listing(tmp_path) == ["report"]
     # an earlier report is replaced as a whole: no stale file of the old run remains
     with Outputs() as out:
         staging = out.folder(target, "--out", marker="summary.json")
         (staging / "summary.json").write_text("{}")
-    assert _listing(target) == ["summary.json"]
+    assert _listing(target) == [MANIFEST, "summary.json"] and _listing(tmp_path) == ["report"]
 
 
 @pytest.mark.parametrize("entries", [("notes.txt",), ("summary.json", "sub/")])

@@ -15,7 +15,8 @@
   is a xacro argument. The defaults equal bushing_pin.dimensions (a test checks
   it); the CLI `bushing-pin urdf` (option set NAME=VALUE) overrides them.
 -->
-<robot name="bushing_replacement_manipulator" xmlns:xacro="http://www.ros.org/wiki/xacro">
+<robot name="bushing_replacement_manipulator" xmlns:xacro="http://www.ros.org/wiki/xacro"
+       xmlns:bushing_pin="https://bushing-pin.invalid/urdf/equipment">
 
   <xacro:include filename="macros.xacro"/>
 
@@ -101,7 +102,8 @@
     Hydraulics (bushing_pin.dimensions.Hydraulics): the luffing cylinder's pins (m) - base pin on
     the mast ahead of / below the luffing axis (turntable axes), rod-end pin along / below the
     boom (luffing-boom axes) - and, per joint, cylinder bore and rod diameter (m) and how many
-    cylinders share the load; rated pressure (Pa). Written to the ros2_control block at the end.
+    cylinders share the load; rated pressure (Pa). Written to the bushing_pin:equipment block
+    (read back by bushing_pin.equipment) and to the ros2_control block at the end.
   -->
   <xacro:arg name="pressure_rating" default="25000000.0"/>
   <xacro:arg name="luffing_base_y" default="0.2"/>
@@ -303,6 +305,38 @@
                      xyz="0 ${-d5 + $(arg luffing_base_y)} ${h5 + $(arg luffing_base_z)}"/>
   <xacro:fixed_frame name="luffing_cylinder_rod_end" parent="luffing_boom"
                      xyz="0 $(arg luffing_rod_end_y) $(arg luffing_rod_end_z)"/>
+
+  <!--
+    Equipment the geometry cannot hold, for bushing-pin (bushing_pin.equipment reads it back; URDF
+    parsers ignore it): the supports (m: leg and wheel layout, pad size, tyre width and contact
+    length), the rated pressure (Pa) and per joint the hydraulic cylinders (bore, rod diameter in m;
+    count). The statics take them from here, never from defaults.
+  -->
+  <bushing_pin:equipment version="1">
+    <bushing_pin:supports leg_track="$(arg leg_track)"
+                          leg_base="$(arg leg_base)"
+                          pad_size="$(arg pad_size)"
+                          pad_thickness="$(arg pad_thickness)"
+                          wheel_track="$(arg wheel_track)"
+                          wheel_base="$(arg wheel_base)"
+                          wheel_radius="$(arg wheel_radius)"
+                          wheel_width="$(arg wheel_width)"
+                          tyre_contact_length="$(arg tyre_contact_length)"/>
+    <bushing_pin:hydraulics pressure_rating="$(arg pressure_rating)">
+      <bushing_pin:cylinder joint="longitudinal_slide" bore="$(arg longitudinal_slide_bore)" rod="$(arg longitudinal_slide_rod)"
+                            count="$(arg longitudinal_slide_count)"/>
+      <bushing_pin:cylinder joint="horizontal_slide" bore="$(arg horizontal_slide_bore)" rod="$(arg horizontal_slide_rod)"
+                            count="$(arg horizontal_slide_count)"/>
+      <bushing_pin:cylinder joint="vertical_lift" bore="$(arg vertical_lift_bore)" rod="$(arg vertical_lift_rod)"
+                            count="$(arg vertical_lift_count)"/>
+      <bushing_pin:cylinder joint="luffing" bore="$(arg luffing_bore)" rod="$(arg luffing_rod)"
+                            count="$(arg luffing_count)"/>
+      <bushing_pin:cylinder joint="boom_translation" bore="$(arg boom_translation_bore)" rod="$(arg boom_translation_rod)"
+                            count="$(arg boom_translation_count)"/>
+      <bushing_pin:cylinder joint="hook_telescope" bore="$(arg hook_telescope_bore)" rod="$(arg hook_telescope_rod)"
+                            count="$(arg hook_telescope_count)"/>
+    </bushing_pin:hydraulics>
+  </bushing_pin:equipment>
 
   <!--
     Actuators for ros2_control users: effort-driven joints; hydraulic cylinder bore and rod

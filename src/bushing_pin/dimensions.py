@@ -4,9 +4,10 @@ This is the single place where numbers of the machine are typed in: the paper's
 link dimensions (Sec. 4.1, Eq. 8 and 11), the joint limits chosen for a
 6.8 m x 2.75 m x 3.0 m machine, the supports (balance legs, pads, wheels) and the
 hydraulic cylinders. They feed the xacro template (:mod:`bushing_pin.description`);
-everything downstream reads them back from the Pinocchio model (positions of pads,
-wheels and cylinder pins are URDF frames) or, for what a URDF cannot hold as
-geometry (pad and tyre contact areas, bores), from this specification.
+everything downstream reads them back from the URDF: from the Pinocchio model
+(positions of pads, wheels and cylinder pins are URDF frames) or, for what a URDF
+cannot hold as geometry (pad and tyre contact areas, bores, ratings), from its
+``<bushing_pin:equipment>`` block (:mod:`bushing_pin.equipment`), never from here.
 
 All lengths are metres, angles radians, velocities m/s or rad/s, efforts N or
 N m, pressures Pa.

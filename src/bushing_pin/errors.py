@@ -7,6 +7,27 @@ the allowed range.
 
 from __future__ import annotations
 
+import reprlib
+
+#: Most characters of an offending value that a message quotes (a hostile file may hold megabytes in one cell).
+EXCERPT_CHARS = 40
+
+
+def excerpt(value: object, limit: int = EXCERPT_CHARS) -> str:
+    """``repr`` of ``value`` for a message, at most ``limit`` characters (cut with ``...``).
+
+    Nested lists and dicts are shortened before they are printed, so an aliased YAML value (a
+    "billion laughs") or a huge integer costs nothing to quote.
+    """
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 3 * limit:
+        return f"<an integer of about {int(value.bit_length() * 0.30103)} digits>"
+    short = reprlib.Repr()
+    short.maxstring = short.maxother = short.maxlong = limit
+    short.maxlist = short.maxtuple = short.maxdict = short.maxset = 6
+    short.maxlevel = 3
+    text = short.repr(value)
+    return text if len(text) <= limit else text[: max(limit - 3, 1)] + "..."
+
 
 class BushingPinError(Exception):
     """Base class of every bushing-pin error caused by input or by the task."""
@@ -45,6 +66,13 @@ class MalformedFile(BushingPinError, ValueError):
 
 class ConvergenceError(BushingPinError, RuntimeError):
     """An iterative solver that did not reach its tolerance."""
+
+
+class CalibrationRefused(BushingPinError):
+    """A calibration that is not trusted (it predicts worse than the nominal model, or did not converge).
+
+    Nothing is written: a calibrated model already at the output path stays as it was.
+    """
 
 
 class PlanRefused(BushingPinError):

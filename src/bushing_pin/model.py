@@ -12,11 +12,7 @@ frame; Jacobians map ``dq`` to a 6-D spatial velocity ``[v; w]``.
 
 from __future__ import annotations
 
-import contextlib
 import os
-import sys
-import tempfile
-from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -26,7 +22,10 @@ import pinocchio as pin
 
 from bushing_pin.description import default_urdf_path, render_urdf
 from bushing_pin.dimensions import Dimensions, ManipulatorSpec
+from bushing_pin.equipment import Equipment, read_equipment
 from bushing_pin.errors import InvalidParameter, MalformedFile, UnknownName
+from bushing_pin.urdf_checks import native_message, parse_urdf
+from bushing_pin.urdf_read import build_checked, read_urdf
 
 #: Name of the paper's tool frame (the lower hook's rope mouth).
 TOOL_FRAME = "hook_tcp"
@@ -129,9 +128,20 @@ class Manipulator:
         source: where the model came from (for messages).
         urdf_xml: the URDF text the model was built from (needed for the geometry
             models; ``None`` for a model built in code, which then has no geometry).
+        equipment: what the URDF's ``<bushing_pin:equipment>`` block says (supports, cylinders,
+            ratings); default: read from ``urdf_xml``.
+        folder: the URDF's folder (relative mesh paths resolve against it).
     """
 
-    def __init__(self, model: pin.Model, source: str = "<model>", urdf_xml: str | None = None) -> None:
+    def __init__(
+        self,
+        model: pin.Model,
+        source: str = "<model>",
+        urdf_xml: str | None = None,
+        *,
+        equipment: Equipment | None = None,
+        folder: Path | None = None,
+    ) -> None:
         if model.nq != model.nv:
             raise InvalidParameter(f"{source}: only 1-DoF joints are supported (nq={model.nq}, nv={model.nv})")
         self.model = model
@@ -139,6 +149,11 @@ class Manipulator:
         self.data = self._kin.data
         self.source = source
         self.urdf_xml = urdf_xml
+        self.folder = folder
+        #: Supports, pads, tyres, cylinders and ratings of the URDF (``None``: the URDF has no such block).
+        self.equipment = equipment or (
+            None if urdf_xml is None else read_equipment(parse_urdf(urdf_xml, source), source)
+        )
         self._geometry: dict[str, pin.GeometryModel] = {}
 
     # ----------------------------------------------------------------- loading
@@ -147,25 +162,23 @@ class Manipulator:
         """Load a URDF file (default: the committed ``urdf/bushing_manipulator.urdf``).
 
         Raises:
-            MalformedFile: the file is missing or Pinocchio cannot parse it.
+            MalformedFile: the file is missing, Pinocchio cannot parse it, or it fails a semantic check
+                (:mod:`bushing_pin.urdf_checks`, its equipment block included).
         """
         target = Path(path) if path is not None else default_urdf_path()
-        model, text = _read_urdf(target)
-        return cls(model, str(target), text)
+        model, text, equipment = read_urdf(target)
+        return cls(model, str(target), text, equipment=equipment, folder=target.resolve().parent)
 
     @classmethod
     def from_xml(cls, urdf_xml: str, source: str = "<urdf string>") -> Manipulator:
         """Build from URDF text.
 
         Raises:
-            MalformedFile: Pinocchio cannot parse the text.
+            MalformedFile: Pinocchio cannot parse the text, or it fails a semantic check (relative mesh
+                paths resolve against the working folder).
         """
-        with _native_stderr() as native:
-            try:
-                model = pin.buildModelFromXML(urdf_xml)
-            except (RuntimeError, ValueError) as exc:
-                raise MalformedFile(f"Pinocchio cannot read {source}: {_first_error(native()) or exc}") from exc
-        return cls(model, source, urdf_xml)
+        model, equipment = build_checked(urdf_xml, source, None)
+        return cls(model, source, urdf_xml, equipment=equipment)
 
     @classmethod
     def from_spec(cls, spec: ManipulatorSpec | None = None) -> Manipulator:
@@ -180,6 +193,7 @@ class Manipulator:
 
         Raises:
             InvalidParameter: unknown ``kind``, or the arm was built without URDF text.
+            MalformedFile: a mesh that cannot be found or read.
         """
         types = {"collision": pin.COLLISION, "visual": pin.VISUAL}
         if kind not in types:
@@ -187,7 +201,12 @@ class Manipulator:
         if kind not in self._geometry:
             if self.urdf_xml is None:
                 raise InvalidParameter(f"{self.source}: built without URDF text, so it has no {kind} geometry")
-            self._geometry[kind] = pin.buildGeomFromUrdfString(self.model, self.urdf_xml, types[kind])
+            dirs = [str(self.folder or Path.cwd())]  # relative mesh paths (package:// via ROS paths)
+            try:
+                geometry = pin.buildGeomFromUrdfString(self.model, self.urdf_xml, types[kind], package_dirs=dirs)
+                self._geometry[kind] = geometry
+            except (RuntimeError, ValueError) as exc:
+                raise MalformedFile(f"{self.source}: cannot build its {kind} geometry: {native_message(exc)}") from None
         return self._geometry[kind].copy()
 
     # ------------------------------------------------------------ root frame
@@ -235,7 +254,9 @@ class Manipulator:
                 m.frames[k] = fr
         m.inertias[0] = m.inertias[0].se3Action(fMo)
         m.gravity = pin.Motion(fMo.rotation @ m.gravity.linear, fMo.rotation @ m.gravity.angular)
-        return Manipulator(m, f"{self.source} (rooted at {frame})", self.urdf_xml)
+        return Manipulator(
+            m, f"{self.source} (rooted at {frame})", self.urdf_xml, equipment=self.equipment, folder=self.folder
+        )
 
     # ------------------------------------------------------------------ names
     @property
@@ -422,72 +443,6 @@ class Manipulator:
         except KeyError as exc:
             raise UnknownName(f"{self.source} is not the bushing manipulator: no joint {exc}") from None
         return Dimensions(h1=float(h1), h5=float(h5), d5=float(d5), d6=float(d6), a7=float(a7), d7=float(d7))
-
-
-def load_model(path: str | os.PathLike[str]) -> pin.Model:
-    """The Pinocchio model of any URDF file (any joint types, ``nq != nv`` allowed; meshes not loaded).
-
-    :class:`Manipulator` needs 1-DoF joints; the calibration reads any robot (wheels, a head, ...).
-
-    Raises:
-        MalformedFile: the file is missing, a folder, not text, or Pinocchio cannot parse it.
-    """
-    return _read_urdf(Path(path))[0]
-
-
-def _read_urdf(target: Path) -> tuple[pin.Model, str]:
-    """``(model, URDF text)`` of a file; every failure is a :class:`MalformedFile` naming it."""
-    if target.is_dir():
-        raise MalformedFile(f"URDF {target} is a folder, not a file")
-    if not target.is_file():
-        raise MalformedFile(f"URDF {target} does not exist")
-    try:
-        text = target.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise MalformedFile(f"cannot read URDF {target}: {exc}") from exc
-    with _native_stderr() as native:
-        try:
-            return pin.buildModelFromXML(text), text
-        except (RuntimeError, ValueError) as exc:
-            raise MalformedFile(f"Pinocchio cannot read URDF {target}: {_first_error(native()) or exc}") from exc
-
-
-@contextlib.contextmanager
-def _native_stderr() -> Iterator[Callable[[], str]]:
-    """Collect what native code (urdfdom) writes to file descriptor 2 inside the block.
-
-    urdfdom prints its parse errors straight to fd 2; they become part of our one-line error
-    instead. Whatever was collected is passed on to ``sys.stderr`` when the block succeeds.
-    """
-    sys.stderr.flush()
-    saved = os.dup(2)
-    with tempfile.TemporaryFile() as tmp:
-        os.dup2(tmp.fileno(), 2)
-        restored = False
-
-        def collected() -> str:
-            nonlocal restored
-            if not restored:
-                os.dup2(saved, 2)
-                restored = True
-            tmp.seek(0)
-            return tmp.read().decode("utf-8", errors="replace")
-
-        try:
-            yield collected
-        finally:
-            text = collected()
-            os.close(saved)
-        if text:
-            sys.stderr.write(text)
-
-
-def _first_error(text: str) -> str:
-    """The first urdfdom ``Error:`` message in ``text`` (without the source location), or ``""``."""
-    for line in text.splitlines():
-        if line.strip().startswith("Error:"):
-            return line.strip()[len("Error:") :].strip()
-    return ""
 
 
 def joint_kind(joint: pin.JointModel) -> str:

@@ -23,7 +23,7 @@ from bushing_pin.calibration.export import calibrated_urdf
 from bushing_pin.calibration.selection import select_model
 from bushing_pin.cli import main
 from bushing_pin.example_robots import robots_dir
-from bushing_pin.model import load_model
+from bushing_pin.urdf_read import load_model
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "tiago" / "qualisys_base_hand_calibration.csv"
 MARKERS = tuple(Marker(f"m{k}", "wrist_ft_tool_link") for k in (1, 2, 3))

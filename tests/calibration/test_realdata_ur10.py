@@ -15,7 +15,7 @@ import pinocchio as pin
 from bushing_pin.calibration import Chain, Noise, identify
 from bushing_pin.calibration.csvio import read_measured_campaign
 from bushing_pin.calibration.selection import select_model
-from bushing_pin.model import load_model
+from bushing_pin.urdf_read import load_model
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "ur10"
 CAMERA = Noise(sigma=1e-3, sigma_rot=5e-3)

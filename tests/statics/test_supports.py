@@ -38,12 +38,24 @@ def test_polygon_is_the_counter_clockwise_hull(arm: Manipulator):
     assert np.all(poly.edge_distances(centre + np.array([10.0, 0.0]))[np.argmax(poly.normals[:, 0])] < 0)
 
 
-def test_a_urdf_with_other_supports_needs_its_specification():
-    spec = ManipulatorSpec().with_overrides(["leg_track=2.9"])
+def test_a_urdf_with_other_supports_brings_them_along():
+    """The supports come from the URDF's equipment block; supports that disagree with its frames are refused."""
+    spec = ManipulatorSpec().with_overrides(["leg_track=2.9", "pad_size=0.3"])
     arm = Manipulator.from_spec(spec)
-    with pytest.raises(InvalidParameter, match=r"span 2\.9 m x 6\.56 m .* says 2\.51 m x 6\.56 m"):
+    pads = SupportSet.from_model(arm, "deployed")
+    assert np.ptp(pads.points[:, 0]) == pytest.approx(2.9) and pads.area == pytest.approx(0.3**2)
+    with pytest.raises(InvalidParameter, match=r"span 2\.9 m x 6\.56 m .* say 2\.51 m x 6\.56 m"):
+        SupportSet.from_model(arm, "deployed", Supports())
+
+
+def test_a_urdf_without_equipment_is_refused():
+    text = Manipulator.from_spec().urdf_xml
+    assert text is not None
+    start, end = text.index("<bushing_pin:equipment"), text.index("</bushing_pin:equipment>")
+    arm = Manipulator.from_xml(text[:start] + text[end + len("</bushing_pin:equipment>") :], "bare.urdf")
+    assert arm.equipment is None
+    with pytest.raises(InvalidParameter, match=r"bare\.urdf has no <bushing_pin:equipment> block"):
         SupportSet.from_model(arm, "deployed")
-    assert np.ptp(SupportSet.from_model(arm, "deployed", spec.supports).points[:, 0]) == pytest.approx(2.9)
 
 
 def test_bad_state_and_a_model_without_supports():
@@ -52,5 +64,9 @@ def test_bad_state_and_a_model_without_supports():
     with pytest.raises(InvalidParameter, match="support state must be one of"):
         SupportSet.from_model(Manipulator.from_urdf(), "floating")
     ur5 = Manipulator(load("ur5")[0], "ur5")
-    with pytest.raises(InvalidParameter, match="needs at least three supports"):
+    with pytest.raises(
+        InvalidParameter, match=r"ur5 has no <bushing_pin:equipment> block .* needed for the support polygon"
+    ):
         SupportSet.from_model(ur5, "deployed")
+    with pytest.raises(InvalidParameter, match="needs at least three supports"):
+        SupportSet.from_model(ur5, "deployed", Supports())

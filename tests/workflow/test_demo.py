@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 
 from bushing_pin.cli import main
+from bushing_pin.io import MANIFEST
 from bushing_pin.pipeline import REPORT_FILES, STEPS
 
 
@@ -23,7 +24,9 @@ def test_demo_writes_the_report(tmp_path, clear_urdf, capsys):
     assert list(steps) == [name for name, _, _ in STEPS]
     assert all(s["status"] == "ok" for s in steps.values()), {k: s["status"] for k, s in steps.items()}
     assert sorted(summary["files"]) == sorted(REPORT_FILES)
-    assert sorted(p.name for p in out.iterdir()) == sorted(REPORT_FILES)  # nothing else, nothing missing
+    # nothing else, nothing missing; the hidden manifest lists them all, so a next run may replace them
+    assert sorted(p.name for p in out.iterdir()) == sorted([*REPORT_FILES, MANIFEST])
+    assert sorted(json.loads((out / MANIFEST).read_text(encoding="utf-8"))["files"]) == sorted(REPORT_FILES)
     for png in ("joints.png", "clearance.png", "scan_fit.png", "repeatability.png", "calibration_errors.png"):
         assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     html = (out / "workflow.html").read_text(encoding="utf-8")

@@ -18,7 +18,8 @@ Parallel: :class:`concurrent.futures.ProcessPoolExecutor` (standard library, no 
 context, one worker per core, chunks of trials per task. Processes, not threads: a trial is mostly Python
 driving small NumPy and Pinocchio calls, which hold the GIL. joblib would do the same with loky processes
 and adds nothing here that this needs. Every worker compiles the settings once (:func:`prepare`) (its initializer) and
-keeps BLAS on one thread (the arrays are small; threads only contend on a 2-core machine).
+keeps BLAS on one thread (the arrays are small; threads only contend on a 2-core machine). The workers die
+with the process that started them, even when it is killed outright (:func:`bushing_pin.processes.process_pool`).
 """
 
 from __future__ import annotations
@@ -26,9 +27,8 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import dataclass
-from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
@@ -44,6 +44,7 @@ from bushing_pin.budget.report import Budget, mahalanobis2
 from bushing_pin.budget.sensitivity import stations_of
 from bushing_pin.calibration._blas import single_blas_thread
 from bushing_pin.errors import BushingPinError, InvalidParameter
+from bushing_pin.processes import process_pool
 
 
 def trial(prepared: Prepared, seed: int) -> np.ndarray:
@@ -152,12 +153,7 @@ def monte_carlo(
             results += _run(ch)
             done(len(ch))
     else:
-        with ProcessPoolExecutor(
-            workers,
-            mp_context=get_context("spawn"),
-            initializer=_init,
-            initargs=args,
-        ) as ex:
+        with process_pool(workers, _init, args) as ex:  # its workers die with this process, even on SIGKILL
             for fut in as_completed([ex.submit(_run, ch) for ch in chunks]):
                 part = fut.result()
                 results += part

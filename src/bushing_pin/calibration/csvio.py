@@ -62,7 +62,7 @@ from bushing_pin.calibration.csvtable import (
     parse_table,
     read_text,
 )
-from bushing_pin.errors import BushingPinError, InvalidParameter, MalformedFile
+from bushing_pin.errors import BushingPinError, InvalidParameter, MalformedFile, excerpt
 from bushing_pin.io import atomic_write_text
 
 META_COLUMNS = ("pose", "time")
@@ -154,6 +154,7 @@ class ParsedCampaign:
     held_joints: tuple[str, ...] = ()
     pose_ids: tuple[str, ...] = ()
     times: np.ndarray | None = None
+    lines: tuple[int, ...] = ()  #: file line of every observation of a position/pose campaign (1-based)
 
     @property
     def read_configurations(self) -> np.ndarray:
@@ -223,7 +224,7 @@ def parse_campaign(
     if set(DISTANCE_COLUMNS) <= set(rest):
         extra = sorted(set(rest) - set(DISTANCE_COLUMNS))
         if extra:
-            raise table.error(table.header_line, f"unknown column(s) {extra} in a distance file")
+            raise table.error(table.header_line, f"unknown column(s) {excerpt(extra, 120)} in a distance file")
         return ParsedCampaign(parse_distances(table, chain, joint_cols, jc, hold, scale, long), None, held_joints=held)
     if not rest:
         if long:
@@ -246,6 +247,7 @@ def parse_campaign(
     else:
         kind, groups, ignored = marker_layout(table, rest, markers)
     Q, config, marker, data, ids, times = [], [], [], [], [], []
+    lines: list[int] = []
     key_of: dict[object, int] = {}
     for lineno, row in table.rows:
         cells = dict(zip(header, row))
@@ -253,7 +255,7 @@ def parse_campaign(
         if long:
             name = cells["marker"]
             if name not in markers:
-                raise table.error(lineno, f"marker {name!r} is not measured here ({', '.join(markers)})")
+                raise table.error(lineno, f"marker {excerpt(name)} is not measured here ({', '.join(markers)})")
             key: object = (
                 cells["pose"] if pose_col else cells["time"] if time_col else tuple(values[n] for n in joint_cols)
             )
@@ -265,13 +267,14 @@ def parse_campaign(
             ids.append(cells["pose"] if pose_col else str(len(ids)))
             times.append(number(table, lineno, "time", cells["time"]) if time_col else np.nan)
         elif long and pose_col and not np.array_equal(Q[key_of[key]], jc.configuration(values, hold)):
-            raise table.error(lineno, f"pose {cells['pose']!r} has other joint values than on an earlier line")
+            raise table.error(lineno, f"pose {excerpt(cells['pose'])} has other joint values than on an earlier line")
         c = key_of[key]
         for name, cols in groups.items():
             obs = observation(table, lineno, cells, cols, scale)
             if obs is None:
                 continue
             config.append(c)
+            lines.append(lineno)
             marker.append(markers.index(cells["marker"]) if long else markers.index(name))
             data.append(obs)
     if not Q:
@@ -282,7 +285,7 @@ def parse_campaign(
     seen = set()
     for c, m in zip(config, marker):
         if (c, m) in seen:
-            raise MalformedFile(f"{source}: marker {markers[m]} is measured twice at configuration {ids[c]!r}")
+            raise MalformedFile(f"{source}: marker {markers[m]} is measured twice at configuration {excerpt(ids[c])}")
         seen.add((c, m))
     unseen = [m for k, m in enumerate(markers) if k not in set(marker)]
     if unseen:
@@ -300,7 +303,9 @@ def parse_campaign(
         )
     except BushingPinError as exc:
         raise MalformedFile(f"{source}: {exc}") from exc
-    return ParsedCampaign(camp, None, tuple(ignored), held, tuple(ids), np.array(times) if time_col else None)
+    return ParsedCampaign(
+        camp, None, tuple(ignored), held, tuple(ids), np.array(times) if time_col else None, tuple(lines)
+    )
 
 
 def read_campaign(

@@ -9,8 +9,8 @@ import pinocchio as pin
 
 from bushing_pin.calibration.campaign import Campaign
 from bushing_pin.calibration.chain import Chain
-from bushing_pin.calibration.csvtable import JointColumns, Table, number
-from bushing_pin.errors import MalformedFile
+from bushing_pin.calibration.csvtable import MAX_CAMPAIGN_ROWS, JointColumns, Table, number
+from bushing_pin.errors import MalformedFile, excerpt
 
 POSITION_COLUMNS = ("x", "y", "z")
 QUAT_COLUMNS = ("qx", "qy", "qz", "qw")
@@ -41,7 +41,8 @@ def marker_layout(table: Table, names: list[str], markers: tuple[str, ...]) -> t
             return "pose"
         raise table.error(
             head,
-            f"{who}: expected x,y,z (position), x,y,z,qx,qy,qz,qw or x,y,z,roll,pitch,yaw (pose); got {sorted(qs)}",
+            f"{who}: expected x,y,z (position), x,y,z,qx,qy,qz,qw or x,y,z,roll,pitch,yaw (pose); got "
+            f"{excerpt(sorted(qs), 120)}",
         )
 
     allq = allq | set(RPY_ALIASES)
@@ -50,7 +51,9 @@ def marker_layout(table: Table, names: list[str], markers: tuple[str, ...]) -> t
     named = [n for n in names if "." in n and n.rsplit(".", 1)[1] in allq]
     unknown = sorted(set(names) - set(plain) - set(numbered) - set(named))
     if unknown:
-        raise table.error(head, f"unknown column(s) {unknown}: not a joint of the model nor a measurement column")
+        raise table.error(
+            head, f"unknown column(s) {excerpt(unknown, 120)}: not a joint of the model nor a measurement column"
+        )
     if sum(bool(v) for v in (plain, numbered, named)) > 1:
         raise table.error(head, "mix of marker column layouts (x / x1 / name.x): use one")
     if plain:
@@ -69,7 +72,9 @@ def marker_layout(table: Table, names: list[str], markers: tuple[str, ...]) -> t
         for n in named:
             m, q = n.rsplit(".", 1)
             if m not in markers:
-                raise table.error(head, f"column {n!r}: {m!r} is not a measured marker ({', '.join(markers)})")
+                raise table.error(
+                    head, f"column {excerpt(n)}: {excerpt(m)} is not a measured marker ({', '.join(markers)})"
+                )
             groups.setdefault(m, {})[_canon(q)] = n
     missing = [m for m in markers if m not in groups]
     if missing:
@@ -160,16 +165,20 @@ def parse_distances(
             raise table.error(lineno, "a distance pair after rows without one")
         ij = []
         for name in ("i", "j"):
-            try:
-                ij.append(int(cells[name]))
-            except ValueError:
-                raise table.error(lineno, f"column {name!r}: {cells[name]!r} is not an integer row index") from None
+            cell = cells[name]
+            digits = cell[1:] if cell[:1] in "+-" else cell
+            if not (digits.isascii() and digits.isdigit() and len(digits) <= len(str(MAX_CAMPAIGN_ROWS))):
+                raise table.error(
+                    lineno,
+                    f"column {name!r}: {excerpt(cell)} is not an integer row index (in [0, {MAX_CAMPAIGN_ROWS:,}))",
+                )
+            ij.append(int(cell))
         d = number(table, lineno, "distance", cells["distance"]) * scale
         if d <= 0:
             raise table.error(lineno, f"distance {d} must be > 0 (m)")
         name = cells["marker"] if long else markers[0]
         if name not in markers:
-            raise table.error(lineno, f"marker {name!r} is not measured here ({', '.join(markers)})")
+            raise table.error(lineno, f"marker {excerpt(name)} is not measured here ({', '.join(markers)})")
         pairs.append(ij)
         dists.append(d)
         mk.append(markers.index(name))

@@ -1,9 +1,12 @@
 """CSV cells and joint columns: the strict layer under the campaign files (issue 11 item 2, issue 16).
 
-* :func:`read_text`: UTF-8 (a byte-order mark accepted); a missing file, a folder or binary data is a
+* :func:`read_text`: UTF-8 (a byte-order mark accepted), at most :data:`MAX_CAMPAIGN_BYTES` (the size is
+  checked before anything is read); a missing file, a folder or binary data is a
   :class:`~bushing_pin.errors.MalformedFile` naming the path;
 * :func:`parse_table`: header and numbered rows (comments and blank lines dropped), every row as
-  wide as the header, no duplicate or empty column names;
+  wide as the header, no duplicate or empty column names, at most :data:`MAX_CAMPAIGN_ROWS` rows and
+  :data:`MAX_CAMPAIGN_COLUMNS` columns; the rows are kept as text and split into cells as they are
+  read, so the memory is about twice the file's size;
 * :func:`number`: a cell as a finite, plausible number (``|value| <= ABSURD``), else the line, the
   column and the reason;
 * :class:`JointColumns`: the joints of a Pinocchio model that one CSV column can hold (revolute,
@@ -14,15 +17,25 @@ from __future__ import annotations
 
 import csv
 import os
+from collections import Counter
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-from bushing_pin.errors import InvalidParameter, MalformedFile
+from bushing_pin.errors import InvalidParameter, MalformedFile, excerpt
+from bushing_pin.io import read_text_file
 
 ABSURD = 1e6  #: cells with a larger magnitude are refused (no real campaign has them)
+#: Largest campaign, joint-log or configuration CSV read (bytes): 100,000 poses of three markers as
+#: ``calibrate simulate`` writes them take about 60 MB.
+MAX_CAMPAIGN_BYTES = 64 * 2**20
+#: Most data rows of such a file (a controller's joint log at 100 Hz for 50 minutes).
+MAX_CAMPAIGN_ROWS = 300_000
+#: Most columns of such a file.
+MAX_CAMPAIGN_COLUMNS = 1_000
 
 
 @dataclass(frozen=True)
@@ -98,34 +111,64 @@ class Table:
     source: str
     header_line: int
     header: tuple[str, ...]
-    rows: tuple[tuple[int, tuple[str, ...]], ...]
+    lines: tuple[tuple[int, str], ...]  #: ``(line number, text)`` of the data rows, split as they are read
+
+    @property
+    def rows(self) -> Iterator[tuple[int, tuple[str, ...]]]:
+        """``(line number, cells)`` of every data row (cells stripped), split into cells one at a time."""
+        for lineno, line in self.lines:
+            yield lineno, _cells(line)
 
     def error(self, lineno: int, message: str) -> MalformedFile:
         """A :class:`MalformedFile` naming the file and the line."""
         return MalformedFile(f"{self.source}: line {lineno}: {message}")
 
 
+def _cells(line: str) -> tuple[str, ...]:
+    cells = line.split(",") if '"' not in line else next(csv.reader([line]))  # the same cells, faster
+    return tuple(c.strip() for c in cells)
+
+
 def parse_table(text: str, source: str = "<csv>") -> Table:
-    """Split CSV text into header and rows; every row must have the header's width."""
+    """Split CSV text into header and rows; every row must have the header's width.
+
+    Raises:
+        MalformedFile: no header, duplicate or empty column names, a row of another width, more than
+            :data:`MAX_CAMPAIGN_ROWS` rows or :data:`MAX_CAMPAIGN_COLUMNS` columns.
+    """
     if text.startswith("\ufeff"):
         text = text[1:]
-    out = []
+    head: tuple[int, tuple[str, ...]] | None = None
+    lines: list[tuple[int, str]] = []
     for lineno, line in enumerate(text.splitlines(), start=1):
         if not line.strip() or line.lstrip().startswith("#"):
             continue
-        out.append((lineno, tuple(c.strip() for c in next(csv.reader([line])))))
-    if not out:
+        if head is None:
+            if line.count(",") >= MAX_CAMPAIGN_COLUMNS:
+                raise MalformedFile(
+                    f"{source}: line {lineno}: {line.count(',') + 1:,} columns; at most {MAX_CAMPAIGN_COLUMNS:,}"
+                )
+            head = (lineno, _cells(line))
+            continue
+        if len(lines) >= MAX_CAMPAIGN_ROWS:
+            raise MalformedFile(
+                f"{source}: line {lineno}: more than {MAX_CAMPAIGN_ROWS:,} data rows; at most that many are read "
+                "(split the campaign, or thin the joint log)"
+            )
+        lines.append((lineno, line))
+    if head is None:
         raise MalformedFile(f"{source}: no header line")
-    (head_line, header), rows = out[0], out[1:]
-    dup = sorted({h for h in header if header.count(h) > 1})
+    head_line, header = head
+    dup = sorted(h for h, n in Counter(header).items() if n > 1)
     if dup:
-        raise MalformedFile(f"{source}: line {head_line}: duplicate column(s) {dup}")
+        raise MalformedFile(f"{source}: line {head_line}: duplicate column(s) {excerpt(dup, 120)}")
     if "" in header:
         raise MalformedFile(f"{source}: line {head_line}: empty column name (column {header.index('') + 1})")
-    for lineno, cells in rows:
+    table = Table(source, head_line, tuple(header), tuple(lines))
+    for lineno, cells in table.rows:
         if len(cells) != len(header):
             raise MalformedFile(f"{source}: line {lineno}: {len(cells)} cells, the header has {len(header)}")
-    return Table(source, head_line, tuple(header), tuple(rows))
+    return table
 
 
 def number(table: Table, lineno: int, column: str, cell: str) -> float:
@@ -133,22 +176,23 @@ def number(table: Table, lineno: int, column: str, cell: str) -> float:
     try:
         value = float(cell)
     except ValueError:
-        raise table.error(lineno, f"column {column!r}: {cell!r} is not a number") from None
+        raise table.error(lineno, f"column {column!r}: {excerpt(cell)} is not a number") from None
     if not np.isfinite(value):
-        raise table.error(lineno, f"column {column!r}: {cell!r} is not finite")
+        raise table.error(lineno, f"column {column!r}: {excerpt(cell)} is not finite")
     if abs(value) > ABSURD:
-        raise table.error(lineno, f"column {column!r}: {cell!r} is absurd (|value| must be <= {ABSURD:g})")
+        raise table.error(lineno, f"column {column!r}: {excerpt(cell)} is absurd (|value| must be <= {ABSURD:g})")
     return value
 
 
 def read_text(path: str | os.PathLike[str]) -> str:
-    """UTF-8 text of a file (BOM accepted); a missing file, a folder or binary data -> MalformedFile."""
+    """UTF-8 text of a campaign file (BOM accepted), at most :data:`MAX_CAMPAIGN_BYTES` (checked before reading).
+
+    Raises:
+        MalformedFile: a missing file, a folder, a special or too large file, binary data.
+    """
     target = Path(path)
     if target.is_dir():
         raise MalformedFile(f"{target} is a folder, not a CSV file")
-    if not target.is_file():
+    if not target.exists():
         raise MalformedFile(f"{target} does not exist")
-    try:
-        return target.read_text(encoding="utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise MalformedFile(f"{target}: not UTF-8 text ({exc})") from None
+    return read_text_file(target, "campaign file", MAX_CAMPAIGN_BYTES)

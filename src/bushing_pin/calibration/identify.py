@@ -105,7 +105,12 @@ def _initial(
 
 
 def identify(
-    chain: Chain, campaign: Campaign, noise: Noise | None = None, options: FitOptions | None = None
+    chain: Chain,
+    campaign: Campaign,
+    noise: Noise | None = None,
+    options: FitOptions | None = None,
+    *,
+    start: np.ndarray | None = None,
 ) -> CalibrationResult:
     """Identify the base error parameters from a campaign.
 
@@ -114,6 +119,8 @@ def identify(
         campaign: the measurements.
         noise: measurement sigmas used to weight the residuals (default 0.05 mm, 0.1 mrad).
         options: :class:`FitOptions`.
+        start: full parameter vector (SI) to start from instead of the registration (e.g. a robust
+            fit's estimate, :mod:`~bushing_pin.calibration.gross`); parameters not estimated keep its values.
 
     Raises:
         DegenerateInput: fewer residual rows than base parameters.
@@ -122,11 +129,13 @@ def identify(
     noise = noise or Noise()
     options = options or FitOptions()
     with single_blas_thread():
-        return _identify_robust(chain, campaign, noise, options)
+        return _identify_robust(chain, campaign, noise, options, start)
 
 
-def _identify_robust(chain: Chain, campaign: Campaign, noise: Noise, options: FitOptions) -> CalibrationResult:
-    first = _identify(chain, campaign, noise, options)
+def _identify_robust(
+    chain: Chain, campaign: Campaign, noise: Noise, options: FitOptions, start: np.ndarray | None = None
+) -> CalibrationResult:
+    first = _identify(chain, campaign, noise, options, start)
     if (
         options.loss == "linear"
         or not options.refit_inliers
@@ -135,16 +144,21 @@ def _identify_robust(chain: Chain, campaign: Campaign, noise: Noise, options: Fi
     ):  # a model that explains less than half: keep
         return first
     keep = np.setdiff1d(np.arange(campaign.n_measurements), first.outliers)
-    second = _identify(chain, campaign.subset(keep), noise, replace(options, loss="linear"))
+    second = _identify(chain, campaign.subset(keep), noise, replace(options, loss="linear"), start)
     outliers = tuple(int(k) for k in np.asarray(first.outliers))
     return replace(second, outliers=outliers, rms_before=first.rms_before)
 
 
-def _identify(chain: Chain, campaign: Campaign, noise: Noise, options: FitOptions) -> CalibrationResult:
+def _identify(
+    chain: Chain, campaign: Campaign, noise: Noise, options: FitOptions, start: np.ndarray | None = None
+) -> CalibrationResult:
     marker_rows(chain, campaign)  # the campaign measures exactly the chain's markers
     layout = chain.layout(campaign.measurement)
     t0 = time.perf_counter()
-    x0 = _initial(chain, layout, campaign, options.register_base, options.groups)
+    if start is None:
+        x0 = _initial(chain, layout, campaign, options.register_base, options.groups)
+    else:
+        x0 = layout.check(np.array(start, dtype=float))
     r0, J0 = residuals(chain, layout, x0, campaign, noise)
     cand = options.candidates(layout)
     J_rich = structural_regressor(chain, layout, noise)

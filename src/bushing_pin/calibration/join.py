@@ -21,7 +21,7 @@ import numpy as np
 from bushing_pin.calibration.chain import Chain
 from bushing_pin.calibration.csvio import ParsedCampaign, parse_campaign
 from bushing_pin.calibration.csvtable import read_text
-from bushing_pin.errors import InvalidParameter, MalformedFile
+from bushing_pin.errors import InvalidParameter, MalformedFile, excerpt
 
 KEYS = ("pose", "time")
 
@@ -72,11 +72,11 @@ def join_campaign(
         row_of = {}
         for k, pid in enumerate(log.pose_ids):
             if pid in row_of:
-                raise MalformedFile(f"{joints}: pose {pid!r} appears twice")
+                raise MalformedFile(f"{joints}: pose {excerpt(pid)} appears twice")
             row_of[pid] = k
         missing = [p for p in meas.pose_ids if p not in row_of]
         if missing:
-            raise MalformedFile(f"{joints}: no joint values for pose(s) {missing[:5]} of {tracker}")
+            raise MalformedFile(f"{joints}: no joint values for pose(s) {excerpt(missing[:5], 120)} of {tracker}")
         rows = np.array([row_of[p] for p in meas.pose_ids])
     else:
         assert log.times is not None and meas.times is not None  # has["time"]

@@ -72,7 +72,7 @@ def cv_plot_png(selection, campaign_markers: tuple[str, ...] = (), marker: np.nd
     """PNG bytes: per-observation cross-validated errors (mm) of every candidate, the chosen one marked.
 
     Args:
-        selection: a :class:`~bushing_pin.calibration.selection.ModelSelection`.
+        selection (ModelSelection): a :class:`~bushing_pin.calibration.selection.ModelSelection`.
         campaign_markers: marker names (for the colours), optional.
         marker: ``(K_obs,)`` marker index of every observation, optional.
     """

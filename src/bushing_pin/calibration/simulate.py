@@ -20,6 +20,10 @@ from bushing_pin.calibration.params import ParameterLayout, check_measurement
 from bushing_pin.calibration.residuals import Noise, matrix_to_quat
 from bushing_pin.errors import InvalidParameter
 
+#: Largest fraction of gross errors simulated: what ``calibrate fit``'s gross-error screen tells from good
+#: measurements (it refuses more than a third, :data:`bushing_pin.calibration.gross.MAX_GROSS_FRACTION`).
+MAX_OUTLIER_FRACTION = 0.3
+
 
 @dataclass(frozen=True)
 class Spreads:
@@ -167,7 +171,9 @@ def measure(
         measurement: ``"position"``, ``"pose"`` or ``"distance"``.
         noise: Gaussian noise: ``sigma`` per axis (m) / per distance (m), ``sigma_rot`` per axis (rad).
         rng: generator or seed for noise, outliers and pairs.
-        outlier_fraction: fraction in [0, 0.5) of measurements replaced by gross errors.
+        outlier_fraction: fraction in [0, :data:`MAX_OUTLIER_FRACTION`] of measurements replaced by gross
+            errors: exactly ``round(outlier_fraction * K)`` of them, drawn at random (per :data:`CHUNK`
+            of :func:`simulate_campaign`).
         outlier_size: size of a gross error (m; for rotations ``outlier_size * sigma_rot / sigma`` rad),
             in a random direction.
         pairs: ``(K, 2)`` distance pairs (default :func:`cycle_pairs`), used for every marker.
@@ -177,8 +183,8 @@ def measure(
         configuration, every marker at each (distances: pair by pair, every marker at each).
     """
     check_measurement(measurement)
-    if not 0.0 <= outlier_fraction < 0.5:
-        raise InvalidParameter(f"outlier_fraction must be in [0, 0.5), got {outlier_fraction}")
+    if not 0.0 <= outlier_fraction <= MAX_OUTLIER_FRACTION:
+        raise InvalidParameter(f"outlier_fraction must be in [0, {MAX_OUTLIER_FRACTION}], got {outlier_fraction}")
     gen = np.random.default_rng(rng)
     Q = chain.check_q(Q)
     layout = robot.layout
@@ -192,13 +198,13 @@ def measure(
         mk = np.tile(np.arange(M), pairs.shape[0])
         d = np.linalg.norm(pred.p[pairs_k[:, 1], mk] - pred.p[pairs_k[:, 0], mk], axis=1)
         d = d + gen.normal(0.0, noise.sigma, d.shape)
-        bad = gen.random(d.shape[0]) < outlier_fraction
+        bad = _gross(gen, d.shape[0], outlier_fraction)
         d[bad] += outlier_size * gen.choice([-1.0, 1.0], bad.sum())
         return Campaign("distance", names, Q, pairs=pairs_k, distances=d, markers=markers, marker=mk)
     K = N * M
     config, mk = np.repeat(np.arange(N), M), np.tile(np.arange(M), N)
     points = pred.p.reshape(K, 3) + gen.normal(0.0, noise.sigma, (K, 3))
-    bad = gen.random(K) < outlier_fraction
+    bad = _gross(gen, K, outlier_fraction)
     points[bad] += outlier_size * _unit(gen, bad.sum())
     if measurement == "position":
         return Campaign("position", names, Q, points=points, markers=markers, config=config, marker=mk)
@@ -254,6 +260,14 @@ def held_out_campaign(
     Q = chain.random_configurations(gen, n)
     pairs = cycle_pairs(len(Q), gen) if measurement == "distance" else None
     return measure(chain, robot, Q, measurement, EXACT, gen, pairs=pairs)
+
+
+def _gross(gen: np.random.Generator, K: int, fraction: float) -> np.ndarray:
+    """``(K,)`` mask of exactly ``round(fraction * K)`` random measurements (K uniform draws, as before)."""
+    order = np.argsort(gen.random(K), kind="stable")
+    bad = np.zeros(K, dtype=bool)
+    bad[order[: int(np.floor(fraction * K + 0.5))]] = True
+    return bad
 
 
 def _unit(gen: np.random.Generator, n: int) -> np.ndarray:

@@ -15,11 +15,12 @@ from bushing_pin.calibration.csvio import read_measured_campaign
 from bushing_pin.calibration.identify import identify
 from bushing_pin.calibration.residuals import Noise
 from bushing_pin.calibration.simulate import Spreads, TrueRobot, simulate_campaign, true_robot
-from bushing_pin.cli._args import check_outputs
+from bushing_pin.cli._args import check_outputs, commit_outputs
 from bushing_pin.description import default_urdf_path
-from bushing_pin.errors import InvalidParameter
+from bushing_pin.errors import InvalidParameter, excerpt
 from bushing_pin.io import atomic_write_json
-from bushing_pin.model import TOOL_FRAME, Manipulator, load_model
+from bushing_pin.model import TOOL_FRAME, Manipulator
+from bushing_pin.urdf_read import load_model
 
 
 def add_marker_options(p: argparse.ArgumentParser) -> None:
@@ -52,20 +53,17 @@ def chain_from_args(args: argparse.Namespace):
 
 
 def fixed_from_args(args: argparse.Namespace) -> dict[str, float]:
-    """``--fixed-joints``: ``J=V,J=V`` or a YAML file ``{joint: value}`` (m, rad)."""
-    import yaml
-
+    """``--fixed-joints``: ``J=V,J=V`` or a YAML file ``{joint: value}`` (m, rad; read by bushing_pin.io.structured)."""
     text = getattr(args, "fixed_joints", None)
     if not text:
         return {}
     from pathlib import Path
 
+    from bushing_pin.io.structured import load_yaml_file
+
     target = Path(text)
     if target.is_file():
-        try:
-            data = yaml.safe_load(target.read_text(encoding="utf-8-sig"))
-        except yaml.YAMLError as exc:
-            raise InvalidParameter(f"--fixed-joints {target}: not YAML ({exc})") from None
+        data = load_yaml_file(target, "--fixed-joints")
         if not isinstance(data, dict):
             raise InvalidParameter(f"--fixed-joints {target}: expected a mapping joint: value")
         items = list(data.items())
@@ -75,15 +73,20 @@ def fixed_from_args(args: argparse.Namespace) -> dict[str, float]:
             name, sep, value = part.partition("=")
             if not sep:
                 raise InvalidParameter(
-                    f"--fixed-joints: expected JOINT=VALUE[,JOINT=VALUE] or a YAML file, got {part!r}"
+                    f"--fixed-joints: expected JOINT=VALUE[,JOINT=VALUE] or a YAML file, got {excerpt(part)}"
                 )
             items.append((name.strip(), value.strip()))
     out = {}
     for name, value in items:
         try:
-            out[str(name)] = float(value)
-        except (TypeError, ValueError):
-            raise InvalidParameter(f"--fixed-joints: {name} = {value!r} is not a number (m or rad)") from None
+            number = float(value)
+        except (TypeError, ValueError, OverflowError):
+            number = float("nan")
+        if not (np.isfinite(number) and abs(number) <= 1e6):
+            raise InvalidParameter(
+                f"--fixed-joints: {excerpt(name)} = {excerpt(value)} is not a number of magnitude <= 1e6 (m or rad)"
+            )
+        out[str(name)] = number
     return out
 
 
@@ -129,6 +132,7 @@ def run_landing(args: argparse.Namespace) -> int:
     out = {"source": source, "sigma_m": noise.sigma, **report.to_dict()}
     if args.report is not None:
         atomic_write_json(args.report, out)
+    commit_outputs()  # written before anything says so
     if args.json:
         print(json.dumps(out, indent=2))
         return 0

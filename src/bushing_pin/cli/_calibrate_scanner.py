@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from bushing_pin.cli._args import angle, check_outputs, int_at_least, length, pos_length, seed
+from bushing_pin.cli._args import angle, check_outputs, commit_outputs, int_at_least, length, pos_length, seed
 
 
 class _MountError(argparse.Action):
@@ -165,22 +165,34 @@ def _model(args):
 def _prior(args, read_file: bool = False):
     from bushing_pin.calibration.artefact import ArtefactPrior, Sphere
     from bushing_pin.calibration.scanner_stations import DEFAULT_SPHERE
-    from bushing_pin.errors import MalformedFile
-    from bushing_pin.io import read_text_file
+    from bushing_pin.errors import MalformedFile, excerpt
+    from bushing_pin.io.structured import load_json_file
 
     artefact = getattr(args, "artefact", None)
     if artefact is not None and read_file:
-        text = read_text_file(artefact, "artefact file", 100_000)
-        try:
-            data = json.loads(text)
-            if data.get("kind", "sphere") != "sphere":
-                raise MalformedFile(f"{artefact}: kind {data.get('kind')!r}: only a sphere is read from a file")
-            sphere = Sphere(np.array(data["centre_m"], dtype=float), float(data["radius_m"]))
-            sigma = float(data.get("sigma_m", args.tracker_sigma))
-        except (ValueError, KeyError, TypeError, AttributeError) as exc:
-            raise MalformedFile(
-                f"{artefact}: expected {{'kind': 'sphere', 'centre_m': [x, y, z], 'radius_m': r, 'sigma_m': s}}: {exc}"
-            ) from None
+        data = load_json_file(artefact, "artefact file", 100_000)  # size, nesting and integers bounded
+        expected = "expected {'kind': 'sphere', 'centre_m': [x, y, z], 'radius_m': r, 'sigma_m': s}"
+        if not isinstance(data, dict):
+            raise MalformedFile(f"{artefact}: {expected}, got {excerpt(data)}")
+        if data.get("kind", "sphere") != "sphere":
+            raise MalformedFile(f"{artefact}: kind {excerpt(data.get('kind'))}: only a sphere is read from a file")
+
+        def quantity(key: str, low: float, high: float, default: object = None) -> float:
+            value = data.get(key, default)
+            ok = isinstance(value, (int, float)) and not isinstance(value, bool) and low < value <= high
+            if not ok:
+                raise MalformedFile(f"{artefact}: {key} = {excerpt(value)} must be a number in ({low:g}, {high:g}]")
+            return float(value)
+
+        centre = data.get("centre_m")
+        if not (isinstance(centre, list) and len(centre) == 3):
+            raise MalformedFile(f"{artefact}: centre_m = {excerpt(centre)}: {expected}")
+        data.update({f"centre_m[{k}]": v for k, v in enumerate(centre)})
+        sphere = Sphere(
+            np.array([quantity(f"centre_m[{k}]", -1e3, 1e3) for k in range(3)]),  # m, the tracker frame
+            quantity("radius_m", 0.0, 10.0),
+        )
+        sigma = quantity("sigma_m", 0.0, 0.1, args.tracker_sigma)
         return ArtefactPrior.tracker(sphere, sigma)
     centre = DEFAULT_SPHERE.centre if args.sphere is None else np.array(args.sphere)
     return ArtefactPrior.tracker(Sphere(centre, args.radius), args.tracker_sigma)
@@ -214,6 +226,7 @@ def run_stations(args: argparse.Namespace) -> int:
     write_configurations(
         args.output, model.model, Q, comment=f"{args.stations} hand-eye stations x {args.profiles} profiles"
     )
+    commit_outputs()  # written before anything says so
     out = {"artefact": prior.to_dict(), "selection": sel.to_dict(), "output": str(args.output)}
     if args.json:
         print(json.dumps(out, indent=2))
@@ -285,6 +298,7 @@ def run_simulate(args: argparse.Namespace) -> int:
             )
         )
         atomic_write_text(args.true_out, text)
+    commit_outputs()  # every file or none, before anything says so
     print(_selection_text(sel))
     print(
         f"wrote {args.output}: {len(scan.ranges)} returns in {scan.n_profiles} profiles; {args.joints}"
@@ -354,6 +368,7 @@ def run_fit(args: argparse.Namespace) -> int:
         report["output"] = str(args.output)
     if args.report is not None:
         atomic_write_json(args.report, report)
+    commit_outputs()  # every file or none, before anything says so
     if args.json:
         print(json.dumps(report, indent=2))
         return 0

@@ -21,10 +21,17 @@ from bushing_pin.calibration.csvio import (
 )
 from bushing_pin.calibration.export import ROOT_LINK, calibrated_urdf
 from bushing_pin.calibration.pose_study import study_poses
-from bushing_pin.calibration.simulate import Spreads, held_out_campaign, simulate_campaign, true_robot
+from bushing_pin.calibration.simulate import (
+    MAX_OUTLIER_FRACTION,
+    Spreads,
+    held_out_campaign,
+    simulate_campaign,
+    true_robot,
+)
 from bushing_pin.cli._args import (
     LazyBar,
     check_outputs,
+    commit_outputs,
 )
 from bushing_pin.cli._calibrate_landing import (
     chain_from_args,
@@ -46,8 +53,11 @@ def run_simulate(args: argparse.Namespace) -> int:
             ("--truth", args.truth, (".json",)),
         ]
     )
-    if not 0 <= args.outliers < 0.5:
-        raise InvalidParameter(f"--outliers must be in [0, 0.5), got {args.outliers}")
+    if not 0 <= args.outliers <= MAX_OUTLIER_FRACTION:
+        raise InvalidParameter(
+            f"--outliers must be in [0, {MAX_OUTLIER_FRACTION}] (calibrate fit refuses more than a third of the "
+            f"measurements gross), got {args.outliers}"
+        )
     model, urdf_path, chain = chain_from_args(args)
     spreads = Spreads(
         placement_m=args.spread_m,
@@ -102,10 +112,10 @@ def run_simulate(args: argparse.Namespace) -> int:
         )
     # everything is computed: write
     write_campaign(args.output, campaign, model, comment)
-    print(
+    wrote = [
         f"wrote {args.output}: {campaign.n_measurements} {args.measurement} measurements of {markers} at "
         f"{campaign.n_configurations} configurations (sigma {args.sigma * 1e3:.3f} mm)"
-    )
+    ]
     if held is not None:
         write_campaign(
             args.held_out,
@@ -113,13 +123,15 @@ def run_simulate(args: argparse.Namespace) -> int:
             model,
             f"noise-free true {kind} measurements at held-out configurations, seed={args.seed}, markers={markers}",
         )
-        print(f"wrote {args.held_out}: {held.n_measurements} noise-free held-out {kind} measurements")
+        wrote.append(f"wrote {args.held_out}: {held.n_measurements} noise-free held-out {kind} measurements")
     if true_urdf is not None:
         atomic_write_text(args.true_urdf, true_urdf)
-        print(f"wrote {args.true_urdf} (true robot; root link {ROOT_LINK})")
+        wrote.append(f"wrote {args.true_urdf} (true robot; root link {ROOT_LINK})")
     if args.truth is not None:
         atomic_write_json(args.truth, robot.to_dict())
-        print(f"wrote {args.truth} (true parameters, SI)")
+        wrote.append(f"wrote {args.truth} (true parameters, SI)")
+    commit_outputs()  # every file or none, before anything says so
+    print("\n".join(wrote))
     return 0
 
 
@@ -149,6 +161,7 @@ def run_poses(args: argparse.Namespace) -> int:
         )
         write_configurations(args.output, model, Q, comment=what)
         out["output"] = str(args.output)
+    commit_outputs()  # written before anything says so
     if args.json:
         print(json.dumps(out, indent=2))
         return 0

@@ -22,10 +22,10 @@ from bushing_pin.calibration.params import MEASUREMENTS
 from bushing_pin.calibration.poses import (
     INDICES,
 )
+from bushing_pin.calibration.simulate import MAX_OUTLIER_FRACTION
 from bushing_pin.cli._args import (
     int_at_least,
     length,
-    nonneg_float,
     pos_float,
     quantity,
     seed,
@@ -148,7 +148,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="CSV of configurations (joint columns, m/rad) instead of random ones",
     )
     s.add_argument("--seed", type=seed, default=0, help="seed of the true robot, poses and noise")
-    s.add_argument("--outliers", type=nonneg_float, default=0.0, help="fraction of gross outliers, 0..0.5")
+    s.add_argument(
+        "--outliers",
+        type=quantity("number", 0.0, MAX_OUTLIER_FRACTION),
+        default=0.0,
+        help="fraction of the measurements replaced by gross errors (exactly that many), 0..0.3: what calibrate "
+        "fit's gross-error screen handles (it refuses more than a third)",
+    )
     s.add_argument("--outlier-size", type=pos_length, default=2e-3, help="gross error size, m (default 2e-3 = 2mm)")
     s.add_argument(
         "--spread-m",

@@ -12,7 +12,11 @@ budget and the GO / NO-GO. Writes a report folder: ``summary.json`` (SI units;
 ``nominal.urdf``, ``true.urdf``, ``calibrated.urdf``, PNG figures and ``workflow.html``. A step that
 fails is recorded and the next steps go on with what there is; the exit status is 1 if
 any step failed. The folder is complete or absent: it is built beside the target and
-renamed into place at the end.
+renamed into place at the end, with a hidden ``.bushing-pin-manifest.json`` listing every file
+written (bytes, SHA-256). An existing folder is replaced only when it holds exactly such a
+report, unchanged, and nothing else (checked at the start and again at the end): a folder
+that is not, or that appears at --out while the demo runs, is left alone and the demo fails
+with one line naming the first foreign file (run it again: the result is the seed's).
 """
 
 from __future__ import annotations
@@ -48,8 +52,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--out",
         type=Path,
         default=Path("report"),
-        help="report folder, created or replaced when it holds an earlier report (its parent must exist; "
-        "default report/)",
+        help="report folder, created, or replaced only when it holds exactly an earlier report of this tool "
+        "(the files its .bushing-pin-manifest.json lists, unchanged); its parent must exist (default report/)",
     )
     p.add_argument(
         "--urdf",

@@ -15,6 +15,10 @@ The rules every writer follows (the CLI runs each command inside one :class:`Out
   :meth:`Outputs.commit`; if anything fails (an exception, Ctrl-C, a full disk at the third file),
   no new file remains and replaced files get their old content back. A report folder is built in a
   hidden staging folder beside it and renamed into place: complete or absent.
+* **Only its own files are replaced**: a report folder holds a hidden manifest of the files the
+  command wrote (:mod:`bushing_pin.io.folders`); an existing folder is replaced only when it holds
+  exactly those, unchanged, and nothing else, checked at the start and again right before the
+  rename, and a folder that appears at the target meanwhile is left alone (the command fails).
 
 Library writers (:func:`atomic_write` and friends) join the active transaction when their path
 was registered in it, so ``write_cloud(path, ...)`` inside a command is part of its transaction;
@@ -25,6 +29,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
+from bushing_pin.io.folders import MANIFEST
 from bushing_pin.io.paths import (
     TMP_PREFIX,
     PathLike,
@@ -70,6 +75,7 @@ def jsonable(obj: object) -> object:
 
 
 __all__ = [
+    "MANIFEST",
     "TMP_PREFIX",
     "Outputs",
     "PathLike",

@@ -12,10 +12,9 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from bushing_pin.errors import OutputError
+from bushing_pin.io.folders import TMP_PREFIX, foreign_entry
 
 PathLike = str | os.PathLike[str]
-#: Prefix of every temporary file and staging folder (hidden, in the target's folder).
-TMP_PREFIX = ".bushing-pin-"
 
 
 # ---------------------------------------------------------------- path checks
@@ -123,15 +122,23 @@ def check_output_file(path: PathLike, option: str = "", suffixes: Iterable[str] 
 def check_output_folder(path: PathLike, option: str = "", marker: str | None = None) -> Path:
     """Check that ``path`` can be created (or replaced) as a report folder, before any work is done.
 
-    An existing folder is replaced only when it is empty or holds ``marker`` (e.g. ``summary.json``:
-    an earlier report) and no sub-folder, so a typo never deletes unrelated files.
+    An existing folder is replaced only when it is empty or holds exactly an earlier report of this
+    tool: the files its manifest (:data:`bushing_pin.io.folders.MANIFEST`) lists, unchanged, and
+    nothing else (see :func:`bushing_pin.io.folders.foreign_entry`), so a typo or a file the user
+    put into an old report never gets deleted.
+
+    Args:
+        path: the report folder as the user gave it.
+        option: the option that named it, for messages (``"--out"``).
+        marker: a file every report of the command holds (``summary.json``); an earlier report
+            without it is refused too.
 
     Returns:
         The folder that will be written, symlinks resolved.
 
     Raises:
         OutputError: a file at ``path``, a missing or unwritable parent folder, a folder that is not
-            an earlier report, the working folder or one of its parents.
+            an earlier report (naming its first foreign file), the working folder or one of its parents.
     """
     label = option_label(option, path)
     real = _real(path, label)
@@ -145,11 +152,14 @@ def check_output_folder(path: PathLike, option: str = "", marker: str | None = N
             raise OutputError(
                 f"{label} is a {'file' if stat.S_ISREG(st.st_mode) else file_kind(st.st_mode)}, expected a folder"
             )
-        entries = list(real.iterdir())
-        earlier = marker is not None and (real / marker).is_file() and not any(e.is_dir() for e in entries)
-        if entries and not earlier:
-            what = f"an earlier report (no {marker})" if marker else "empty"
-            raise OutputError(f"{label} holds files and is not {what}; give a new or empty folder")
+        try:
+            reason = foreign_entry(real, marker)
+        except OSError as exc:
+            raise OutputError(f"{label}: cannot read the folder: {exc.strerror or exc}") from None
+        if reason is not None:
+            raise OutputError(
+                f"{label} holds files and is not an earlier report of bushing-pin: {reason}; give a new or empty folder"
+            )
     return real
 
 

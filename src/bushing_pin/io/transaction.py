@@ -19,6 +19,7 @@ from types import TracebackType
 from typing import IO, Any
 
 from bushing_pin.errors import OutputError
+from bushing_pin.io.folders import drop_old, identity, swap_in, undo_swap, write_manifest
 from bushing_pin.io.paths import (
     TMP_PREFIX,
     PathLike,
@@ -72,6 +73,8 @@ class _Folder:
     option: str
     given: Path
     staging: Path
+    marker: str | None = None
+    checked: tuple[int, int] | None = None  # (device, inode) of the folder that was there at the check
 
 
 class Outputs:
@@ -105,16 +108,26 @@ class Outputs:
     def folder(self, path: PathLike, option: str = "", marker: str | None = None) -> Path:
         """Check and register a report folder; returns the staging folder to write its files into.
 
-        The staging folder is hidden beside the target and renamed into place on :meth:`commit`.
+        The staging folder is hidden beside the target and renamed into place on :meth:`commit`, with a
+        manifest of its files (:mod:`bushing_pin.io.folders`). An existing folder is replaced only when it
+        is empty or exactly an earlier report (see :func:`check_output_folder`), checked now and again
+        at the commit; a folder that appears at ``path`` meanwhile is never replaced.
+
+        Args:
+            path: the report folder.
+            option: the option that named it, for messages.
+            marker: a file every report of the command holds (``summary.json``).
         """
+        label = option_label(option, path)
         real = check_output_folder(path, option, marker)
         self._unique(real, option, path)
+        checked = identity(stat_target(real, label))
         try:
             staging = Path(tempfile.mkdtemp(dir=real.parent, prefix=TMP_PREFIX, suffix=".tmp"))
             os.chmod(staging, 0o777 & ~_umask())  # mkdtemp's 0700 is for its name race only: the user's umask
         except OSError as exc:
             raise OutputError(f"{option_label(option, path)}: {exc.strerror or exc}") from None
-        self._folders[real] = _Folder(option, Path(os.fspath(path)), staging)
+        self._folders[real] = _Folder(option, Path(os.fspath(path)), staging, marker, checked)
         return staging
 
     def _unique(self, real: Path, option: str, path: PathLike) -> None:
@@ -169,6 +182,7 @@ class Outputs:
         self._done = True
         temps: list[tuple[Path, Path]] = []
         swapped: list[tuple[Path, Path | None]] = []
+        placed: list[tuple[Path, Path | None]] = []
         current = ""
         try:
             umask = _umask()
@@ -192,20 +206,23 @@ class Outputs:
                         os.link(real, backup)
                     except OSError:
                         shutil.copy2(real, backup)
-                os.replace(tmp, real)
+                try:
+                    os.replace(tmp, real)
+                except BaseException:
+                    if backup is not None:  # the old file is still in place: its extra link goes
+                        backup.unlink(missing_ok=True)
+                    raise
                 swapped.append((real, backup))
             temps = []
             for real, folder in self._folders.items():
                 current = option_label(folder.option, folder.given)
-                backup = None
-                if real.exists():
-                    backup = Path(tempfile.mktemp(dir=real.parent, prefix=TMP_PREFIX, suffix=".old"))
-                    os.rename(real, backup)
-                os.rename(folder.staging, real)
-                swapped.append((real, backup))
+                write_manifest(folder.staging)
+                placed.append((real, swap_in(folder.staging, real, folder.checked, folder.marker, current)))
         except BaseException as exc:
             for tmp, _ in temps:
                 tmp.unlink(missing_ok=True)
+            for real, aside in reversed(placed):
+                undo_swap(real, aside)
             for real, backup in reversed(swapped):
                 _remove(real)
                 if backup is not None:
@@ -217,6 +234,9 @@ class Outputs:
         for _, backup in swapped:
             if backup is not None:
                 _remove(backup)
+        for _, aside in placed:
+            if aside is not None:
+                drop_old(aside)  # only what its manifest lists
 
     def rollback(self) -> None:
         """Drop everything staged; nothing is written."""

@@ -5,6 +5,12 @@ Reads the header (``VERSION``, ``FIELDS``, ``SIZE``, ``TYPE``, ``COUNT``, ``WIDT
 encodings. ``binary_compressed`` stores the fields column by column, LZF-compressed after two
 little-endian uint32 sizes; it is decompressed here (pure Python, no dependency).
 
+Bounds, checked before anything is decoded or allocated: the file at most
+:data:`~bushing_pin.scan.ply.MAX_CLOUD_BYTES`, at most :data:`~bushing_pin.scan.ply.MAX_CLOUD_POINTS`
+points (a larger cloud is refused, not decimated: thin it first, e.g. PCL's ``VoxelGrid``), a field
+COUNT of at most :data:`MAX_FIELD_COUNT`, and the uncompressed size that the data announces equal to
+POINTS x the bytes of one point of the header.
+
 Conventions of PCL that the reader follows:
 
 * coordinates ``x y z`` are metres in the sensor frame (``VIEWPOINT`` = the sensor pose in that
@@ -30,8 +36,8 @@ from pathlib import Path
 
 import numpy as np
 
-from bushing_pin.errors import MalformedFile
-from bushing_pin.scan.ply import PointCloud
+from bushing_pin.errors import MalformedFile, excerpt
+from bushing_pin.scan.ply import MAX_CLOUD_BYTES, MAX_CLOUD_POINTS, PointCloud, ascii_table
 
 _TYPES = {("F", 4): "f4", ("F", 8): "f8", ("U", 1): "u1", ("U", 2): "u2", ("U", 4): "u4", ("U", 8): "u8"}
 _TYPES.update({("I", 1): "i1", ("I", 2): "i2", ("I", 4): "i4", ("I", 8): "i8"})
@@ -40,6 +46,8 @@ _KEYS = ("VERSION", "FIELDS", "SIZE", "TYPE", "COUNT", "WIDTH", "HEIGHT", "VIEWP
 _LZF_MAX_RATIO = 132
 #: PCL's writer pads binary_compressed files with zeros to the next 4 KiB page; fewer zero bytes are accepted.
 _PCL_PAD = 4096
+#: Largest COUNT of one field (PCL's largest descriptor, SHOT colour, has 1344).
+MAX_FIELD_COUNT = 10_000
 
 
 @dataclass(frozen=True)
@@ -78,51 +86,55 @@ class PcdCloud:
         return v / n[:, None]
 
 
-def lzf_decompress(data: bytes, size: int) -> bytes:
+def lzf_decompress(data: bytes, size: int) -> bytearray:
     """Decompress LZF (liblzf's format, as PCL writes it) into exactly ``size`` bytes.
+
+    One Python step per LZF token (a literal run of up to 32 bytes or a back reference of up to
+    264), every copy a slice: about 1.3 million tokens a second, whatever the references' overlap.
 
     Raises:
         ValueError: corrupt stream (a reference before the start, output longer or shorter than ``size``).
     """
-    out = bytearray()
-    i, n = 0, len(data)
+    out = bytearray(size)
+    o = i = 0
+    n = len(data)
     while i < n:
         ctrl = data[i]
         i += 1
-        if ctrl < 32:  # literal run of ctrl + 1 bytes
-            run = ctrl + 1
-            if i + run > n:
-                raise ValueError(f"literal run of {run} bytes at offset {i - 1} passes the end of the data")
-            out += data[i : i + run]
-            i += run
-        else:  # back reference
-            length = ctrl >> 5
-            if length == 7:
-                if i >= n:
-                    raise ValueError(f"truncated back reference at offset {i - 1}")
-                length += data[i]
-                i += 1
+        if ctrl < 32:
+            end = i + ctrl + 1
+            stop = o + ctrl + 1
+            if end > n:
+                raise ValueError(f"literal run of {ctrl + 1} bytes at offset {i - 1} passes the end of the data")
+            if stop > size:
+                raise ValueError(f"decompressed data exceeds the {size} bytes the header announces")
+            out[o:stop] = data[i:end]
+            i, o = end, stop
+            continue
+        length = ctrl >> 5
+        if length == 7:
             if i >= n:
                 raise ValueError(f"truncated back reference at offset {i - 1}")
-            ref = len(out) - ((ctrl & 0x1F) << 8) - data[i] - 1
+            length += data[i]
             i += 1
-            length += 2
-            if ref < 0:
-                raise ValueError(f"back reference before the start of the output at offset {i - 2}")
-            dist = len(out) - ref
-            if dist >= length:
-                out += out[ref : ref + length]
-            else:  # overlapping copy: repeat the last `dist` bytes
-                while length > 0:
-                    take = min(dist, length)
-                    out += out[ref : ref + take]
-                    ref += take
-                    length -= take
-        if len(out) > size:
+        if i >= n:
+            raise ValueError(f"truncated back reference at offset {i - 1}")
+        ref = o - ((ctrl & 0x1F) << 8) - data[i] - 1
+        i += 1
+        length += 2
+        stop = o + length
+        if ref < 0:
+            raise ValueError(f"back reference before the start of the output at offset {i - 2}")
+        if stop > size:
             raise ValueError(f"decompressed data exceeds the {size} bytes the header announces")
-    if len(out) != size:
-        raise ValueError(f"decompressed to {len(out)} bytes, the header announces {size}")
-    return bytes(out)
+        if o - ref >= length:
+            out[o:stop] = out[ref : ref + length]
+        else:  # overlapping: the last o - ref bytes repeated
+            out[o:stop] = (out[ref:o] * (length // (o - ref) + 1))[:length]
+        o = stop
+    if o != size:
+        raise ValueError(f"decompressed to {o} bytes, the header announces {size}")
+    return out
 
 
 def _header(raw: bytes, target: Path) -> tuple[dict[str, list[str]], int, int]:
@@ -142,7 +154,7 @@ def _header(raw: bytes, target: Path) -> tuple[dict[str, list[str]], int, int]:
             continue
         key, *words = line.split()
         if key not in _KEYS:
-            raise MalformedFile(f"{target}:{lineno}: not a PCD header line: {line[:60]!r} (expected one of {_KEYS})")
+            raise MalformedFile(f"{target}:{lineno}: not a PCD header line: {excerpt(line)} (expected one of {_KEYS})")
         if key in entries:
             raise MalformedFile(f"{target}:{lineno}: {key} given twice")
         entries[key] = words
@@ -154,9 +166,20 @@ def _header(raw: bytes, target: Path) -> tuple[dict[str, list[str]], int, int]:
 def _int(entries: dict[str, list[str]], key: str, target: Path, lo: int = 0) -> int:
     words = entries[key]
     where = f"{target}:{entries['_line_' + key][0]}"
-    if len(words) != 1 or not words[0].isdigit() or int(words[0]) < lo:
-        raise MalformedFile(f"{where}: {key} must be one integer >= {lo}, got {' '.join(words)!r}")
+    if len(words) != 1 or not (words[0].isascii() and words[0].isdigit()) or int(words[0][:19]) < lo:
+        raise MalformedFile(f"{where}: {key} must be one integer >= {lo}, got {excerpt(' '.join(words))}")
+    if len(words[0]) > 18:  # beyond any file; Python refuses to convert 4300 digits and more
+        raise MalformedFile(f"{where}: {key} {excerpt(words[0])} has {len(words[0])} digits; at most 18")
     return int(words[0])
+
+
+def check_points(points: int, where: str) -> None:
+    """Refuse a cloud of more than :data:`~bushing_pin.scan.ply.MAX_CLOUD_POINTS` points (before decoding it)."""
+    if points > MAX_CLOUD_POINTS:
+        raise MalformedFile(
+            f"{where}: {points:,} points; at most {MAX_CLOUD_POINTS:,} are read (the cloud is refused, not "
+            "decimated: thin it first, e.g. with PCL's VoxelGrid)"
+        )
 
 
 def _layout(entries: dict[str, list[str]], target: Path) -> tuple[list[str], np.dtype, int, int, np.ndarray]:
@@ -172,16 +195,24 @@ def _layout(entries: dict[str, list[str]], target: Path) -> tuple[list[str], np.
         if len(words) != n:
             raise MalformedFile(f"{target}:{line.get(key, '?')}: {key} has {len(words)} entries for {n} FIELDS")
     if len(set(names)) != n:
-        raise MalformedFile(f"{target}:{line['FIELDS']}: repeated field name in {names}")
+        raise MalformedFile(f"{target}:{line['FIELDS']}: repeated field name in {excerpt(names, 120)}")
     fields = []
     for name, size, kind, count in zip(names, entries["SIZE"], entries["TYPE"], counts):
-        if not (size.isdigit() and count.isdigit() and int(count) >= 1):
+        if not (size.isascii() and size.isdigit() and count.isascii() and count.isdigit() and int(count[:9]) >= 1):
             raise MalformedFile(
-                f"{target}:{line['SIZE']}: field {name!r}: SIZE {size!r} / COUNT {count!r} not positive"
+                f"{target}:{line['SIZE']}: field {excerpt(name)}: SIZE {excerpt(size)} / COUNT {excerpt(count)} "
+                "not positive"
+            )
+        if len(count) > 9 or int(count) > MAX_FIELD_COUNT or len(size) > 2:
+            raise MalformedFile(
+                f"{target}:{line.get('COUNT', '?')}: field {excerpt(name)}: COUNT {excerpt(count)} / SIZE "
+                f"{excerpt(size)}: at most {MAX_FIELD_COUNT:,} values of at most 8 bytes"
             )
         code = _TYPES.get((kind, int(size)))
         if code is None:
-            raise MalformedFile(f"{target}:{line['TYPE']}: field {name!r}: no type {kind!r} of {size} bytes")
+            raise MalformedFile(
+                f"{target}:{line['TYPE']}: field {excerpt(name)}: no type {excerpt(kind)} of {size} bytes"
+            )
         fields.append((name, "<" + code, (int(count),)) if int(count) > 1 else (name, "<" + code))
     dtype = np.dtype(fields)
     width = _int(entries, "WIDTH", target)
@@ -196,8 +227,11 @@ def _layout(entries: dict[str, list[str]], target: Path) -> tuple[list[str], np.
         viewpoint = np.array([float(v) for v in vp])
     except ValueError:
         viewpoint = np.full(1, np.nan)
-    if viewpoint.shape != (7,) or not np.all(np.isfinite(viewpoint)):
-        raise MalformedFile(f"{target}:{line.get('VIEWPOINT', '?')}: VIEWPOINT must be 7 finite numbers, got {vp}")
+    if viewpoint.shape != (7,) or not np.all(np.isfinite(viewpoint)) or np.abs(viewpoint).max() > 1e6:
+        raise MalformedFile(
+            f"{target}:{line.get('VIEWPOINT', '?')}: VIEWPOINT must be 7 finite numbers of magnitude <= 1e6, got "
+            f"{excerpt(vp, 80)}"
+        )
     return names, dtype, points, width, viewpoint
 
 
@@ -207,26 +241,8 @@ def _ascii_body(body: bytes, dtype: np.dtype, points: int, first_line: int, targ
         raise MalformedFile(
             f"{target}:{first_line}: POINTS {points} of {n_values} values cannot fit in the {len(body)} bytes of data"
         )
-    try:
-        text = body.decode("ascii")
-    except UnicodeDecodeError as exc:
-        raise MalformedFile(f"{target}: byte {exc.start} of the ASCII data is not ASCII (binary garbage?)") from None
-    lines = text.split("\n")
-    rows = [(k, ln) for k, ln in enumerate(lines) if ln.strip()]
-    if len(rows) != points:
-        where = first_line + (rows[points][0] if len(rows) > points else len(lines))
-        what = "more" if len(rows) > points else "fewer"
-        raise MalformedFile(f"{target}:{where}: {len(rows)} data rows, {what} than POINTS {points}")
-    flat = np.empty((points, n_values))
-    for r, (k, ln) in enumerate(rows):
-        words = ln.split()
-        if len(words) != n_values:
-            raise MalformedFile(f"{target}:{first_line + k}: expected {n_values} values, got {len(words)}")
-        try:
-            flat[r] = [float(w) for w in words]
-        except ValueError as exc:
-            raise MalformedFile(f"{target}:{first_line + k}: bad number ({exc})") from None
-    return flat
+    check_points(points, f"{target}:{first_line}")
+    return ascii_table(body, points, n_values, first_line, target)
 
 
 def _columns(
@@ -253,11 +269,13 @@ def read_pcd_file(path: str | os.PathLike[str]) -> PcdCloud:
     Raises:
         MalformedFile: missing file, bad header, counts that disagree, trailing data, bad numbers.
     """
-    target = Path(path)
+    from bushing_pin.io import check_input_file
+
+    target = check_input_file(path, "cloud file", MAX_CLOUD_BYTES)
     try:
         raw = target.read_bytes()
     except OSError as exc:
-        raise MalformedFile(f"cannot read {target}: {exc}") from exc
+        raise MalformedFile(f"cannot read {target}: {exc.strerror or exc}") from None
     entries, pos, lineno = _header(raw, target)
     names, dtype, points, width, viewpoint = _layout(entries, target)
     data_words = entries["DATA"]
@@ -274,6 +292,7 @@ def read_pcd_file(path: str | os.PathLike[str]) -> PcdCloud:
                 f"{target}: byte {pos}: binary data has {len(body)} bytes, POINTS {points} x {dtype.itemsize} "
                 f"bytes per point need {need} ({what})"
             )
+        check_points(points, f"{target}: byte {pos}")
         rec = np.frombuffer(body, dtype=dtype, count=points)
     elif encoding == "binary_compressed":
         if len(body) < 8:
@@ -293,6 +312,7 @@ def read_pcd_file(path: str | os.PathLike[str]) -> PcdCloud:
             )
         if usize > _LZF_MAX_RATIO * csize + 64:
             raise MalformedFile(f"{target}: byte {pos}: {csize} compressed bytes cannot expand to {usize}")
+        check_points(points, f"{target}: byte {pos}")
         try:
             plain = lzf_decompress(body[8 : 8 + csize], usize)
         except ValueError as exc:
@@ -311,7 +331,8 @@ def read_pcd_file(path: str | os.PathLike[str]) -> PcdCloud:
     cols = _columns(names, dtype, rec, flat)
     for required in ("x", "y", "z"):
         if required not in cols:
-            raise MalformedFile(f"{target}:{entries['_line_FIELDS'][0]}: no '{required}' field (have {names})")
+            have = excerpt(names, 120)
+            raise MalformedFile(f"{target}:{entries['_line_FIELDS'][0]}: no '{required}' field (have {have})")
     xyz = np.column_stack([cols["x"], cols["y"], cols["z"]]) if points else np.zeros((0, 3))
     empty = np.isnan(xyz).all(axis=1)
     bad = np.flatnonzero(~empty & ~np.isfinite(xyz).all(axis=1))

@@ -10,6 +10,10 @@ ray directions when present.
   properties (other elements after ``vertex`` are ignored).
 * CSV: a header row naming the columns (``x,y,z`` required, ``profile`` and
   ``vx,vy,vz`` optional, any order); ``#`` lines are comments.
+
+Bounds, checked before the data is parsed: a file of at most :data:`MAX_CLOUD_BYTES`, at most
+:data:`MAX_CLOUD_POINTS` points (a larger cloud is refused, not decimated: thin it first). NumPy parses
+the numbers; only a file with a problem is read line by line, to name the first bad line.
 """
 
 from __future__ import annotations
@@ -17,13 +21,19 @@ from __future__ import annotations
 import csv
 import io
 import os
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from bushing_pin.errors import InvalidParameter, MalformedFile
-from bushing_pin.io import atomic_write_text
+from bushing_pin.errors import InvalidParameter, MalformedFile, excerpt
+from bushing_pin.io import atomic_write_text, check_input_file
+
+#: Largest point cloud file read (bytes): 10 million points as ASCII text take about 400 MB.
+MAX_CLOUD_BYTES = 1_000_000_000
+#: Most points of a cloud (PLY, CSV, PCD); a larger one is refused, not decimated.
+MAX_CLOUD_POINTS = 10_000_000
 
 _PLY_TYPES = {
     "char": "i1",
@@ -127,10 +137,79 @@ def write_cloud(path: str | os.PathLike[str], cloud: PointCloud) -> Path:
 
 
 # ------------------------------------------------------------------- reading
+def _refuse_points(points: int, where: str) -> None:
+    if points > MAX_CLOUD_POINTS:
+        raise MalformedFile(
+            f"{where}: {points:,} points; at most {MAX_CLOUD_POINTS:,} are read (the cloud is refused, not "
+            "decimated: thin it first, e.g. with a voxel grid)"
+        )
+
+
+def _numbers(line: str, n_values: int, where: str, sep: str | None = None) -> list[float]:
+    words = line.split(sep)
+    if len(words) != n_values:
+        raise MalformedFile(f"{where}: expected {n_values} values, got {len(words)}")
+    try:
+        return [float(w) for w in words]
+    except ValueError as exc:
+        raise MalformedFile(f"{where}: bad number ({excerpt(str(exc), 80)})") from None
+
+
+def ascii_table(
+    body: bytes, rows: int, n_values: int, first_line: int, target: Path, *, skip_blank: bool = True
+) -> np.ndarray:
+    """``(rows, n_values)`` numbers of whitespace-separated ASCII lines (PCD and PLY data).
+
+    NumPy parses the text; when it cannot (or finds another count), the lines are read one by one
+    to name the first bad one.
+
+    Args:
+        body: the data bytes.
+        rows: the rows the header announces (blank lines are not rows when ``skip_blank``).
+        n_values: values per row.
+        first_line: the file's line number of the first byte of ``body``.
+        target: the file, for messages.
+        skip_blank: blank lines are skipped (PCD); else every line is a row (PLY).
+
+    Raises:
+        MalformedFile: non-ASCII bytes, another number of rows, a row of another width, a bad number.
+    """
+    try:
+        text = body.decode("ascii")
+    except UnicodeDecodeError as exc:
+        raise MalformedFile(f"{target}: byte {exc.start} of the ASCII data is not ASCII (binary garbage?)") from None
+    if rows and n_values:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # an empty text is a warning, then a shape that differs
+                flat = np.loadtxt(io.StringIO(text), dtype=float, ndmin=2, comments=None, max_rows=rows + 1)
+            if flat.shape == (rows, n_values):
+                return flat
+        except ValueError:
+            pass
+    found, extra = 0, None  # the slow path: count, then parse line by line
+    for k, line in enumerate(io.StringIO(text)):
+        if line.strip() or not skip_blank:
+            found += 1
+            if found == rows + 1:
+                extra = k
+    if found != rows:
+        where = first_line + (extra if extra is not None else text.count("\n"))
+        what = "more" if found > rows else "fewer"
+        raise MalformedFile(f"{target}:{where}: {found} data rows, {what} than POINTS {rows}")
+    flat = np.empty((rows, n_values))
+    r = 0
+    for k, line in enumerate(io.StringIO(text)):
+        if line.strip() or not skip_blank:
+            flat[r] = _numbers(line, n_values, f"{target}:{first_line + k}")
+            r += 1
+    return flat
+
+
 def _from_columns(names: list[str], data: np.ndarray, source: str) -> PointCloud:
     for required in ("x", "y", "z"):
         if required not in names:
-            raise MalformedFile(f"{source}: no '{required}' column/property (have {names})")
+            raise MalformedFile(f"{source}: no '{required}' column/property (have {excerpt(names, 120)})")
     col = {n: i for i, n in enumerate(names)}
     pts = data[:, [col["x"], col["y"], col["z"]]].astype(float)
     bad = np.flatnonzero(~np.isfinite(pts).all(axis=1))
@@ -160,11 +239,11 @@ def read_ply(path: str | os.PathLike[str]) -> PointCloud:
     Raises:
         MalformedFile: missing file, bad header, wrong counts or numbers (with the line number).
     """
-    target = Path(path)
+    target = check_input_file(path, "cloud file", MAX_CLOUD_BYTES)
     try:
         raw = target.read_bytes()
     except OSError as exc:
-        raise MalformedFile(f"cannot read {target}: {exc}") from exc
+        raise MalformedFile(f"cannot read {target}: {exc.strerror or exc}") from None
     pos, lineno = 0, 0
     fmt, n_vertex, in_vertex, seen_vertex = None, None, False, False
     names: list[str] = []  # vertex properties and their PLY types
@@ -191,11 +270,11 @@ def read_ply(path: str | os.PathLike[str]) -> PointCloud:
             break
         if words[0] == "format":
             if len(words) != 3 or words[1] not in ("ascii", "binary_little_endian", "binary_big_endian"):
-                raise MalformedFile(f"{target}:{lineno}: unsupported format line {line!r}")
+                raise MalformedFile(f"{target}:{lineno}: unsupported format line {excerpt(line)}")
             fmt = words[1]
         elif words[0] == "element":
-            if len(words) != 3 or not words[2].isdigit():
-                raise MalformedFile(f"{target}:{lineno}: bad element line {line!r}")
+            if len(words) != 3 or not (words[2].isascii() and words[2].isdigit()) or len(words[2]) > 18:
+                raise MalformedFile(f"{target}:{lineno}: bad element line {excerpt(line)}")
             in_vertex = words[1] == "vertex"
             if in_vertex:
                 if seen_vertex or names:
@@ -210,14 +289,14 @@ def read_ply(path: str | os.PathLike[str]) -> PointCloud:
                 raise MalformedFile(f"{target}:{lineno}: property outside an element")
             if in_vertex:
                 if len(words) != 3 or words[1] not in _PLY_TYPES:
-                    raise MalformedFile(f"{target}:{lineno}: vertex properties must be scalar, got {line!r}")
+                    raise MalformedFile(f"{target}:{lineno}: vertex properties must be scalar, got {excerpt(line)}")
                 types.append(_PLY_TYPES[words[1]])
                 names.append(words[2])
             elif others[-1][1] is not None:
                 scalar = len(words) == 3 and words[1] in _PLY_TYPES
                 others[-1][1] = others[-1][1] + int(_PLY_TYPES[words[1]][1]) if scalar else None
         else:
-            raise MalformedFile(f"{target}:{lineno}: unknown header line {line!r}")
+            raise MalformedFile(f"{target}:{lineno}: unknown header line {excerpt(line)}")
     if fmt is None or n_vertex is None:
         raise MalformedFile(f"{target}: header lacks a 'format' or an 'element vertex' line")
     body = len(raw) - pos
@@ -227,31 +306,21 @@ def read_ply(path: str | os.PathLike[str]) -> PointCloud:
                 f"{target}:{lineno + 1}: {n_vertex} vertices of {len(names)} values cannot fit in the "
                 f"{body} bytes of data"
             )
-        try:
-            text = raw[pos:].decode("ascii").split("\n")
-        except UnicodeDecodeError as exc:
-            raise MalformedFile(
-                f"{target}: byte {pos + exc.start} of the ASCII data is not ASCII (binary garbage?)"
-            ) from None
-        while text and not text[-1].strip():
-            text.pop()
+        _refuse_points(n_vertex, f"{target}:{lineno + 1}")
+        stripped = raw[pos:].rstrip()  # trailing blank lines are no data lines
+        n_lines = stripped.count(b"\n") + 1 if stripped.strip() else 0
         expected = n_vertex + sum(c for c, _ in others)
-        if len(text) != expected:
-            what = "trailing data" if len(text) > expected else "the file ends early"
+        if n_lines != expected:
+            what = "trailing data" if n_lines > expected else "the file ends early"
             raise MalformedFile(
-                f"{target}:{lineno + 1 + min(len(text), expected)}: {len(text)} data lines, the header announces "
+                f"{target}:{lineno + 1 + min(n_lines, expected)}: {n_lines} data lines, the header announces "
                 f"{expected} ({n_vertex} vertices{' + other elements' if others else ''}): {what}"
             )
-        data = np.empty((n_vertex, len(names)))
-        for i in range(n_vertex):
-            where = lineno + i + 1
-            fields = text[i].split()
-            if len(fields) != len(names):
-                raise MalformedFile(f"{target}:{where}: expected {len(names)} values, got {len(fields)}")
-            try:
-                data[i] = [float(v) for v in fields]
-            except ValueError as exc:
-                raise MalformedFile(f"{target}:{where}: bad number ({exc})") from exc
+        end = pos
+        if n_vertex:
+            breaks = np.flatnonzero(np.frombuffer(stripped, dtype=np.uint8) == 10)
+            end = pos + (int(breaks[n_vertex - 1]) if n_vertex <= len(breaks) else len(stripped))
+        data = ascii_table(raw[pos:end], n_vertex, len(names), lineno + 1, target, skip_blank=False)
     else:
         endian = "<" if fmt == "binary_little_endian" else ">"
         dtype = np.dtype([(f"f{i}", endian + t) for i, t in enumerate(types)])
@@ -269,6 +338,7 @@ def read_ply(path: str | os.PathLike[str]) -> PointCloud:
                 f"{target}: byte {pos}: binary body has {body} bytes, {n_vertex} vertices need {need} "
                 "(the file is truncated)"
             )
+        _refuse_points(n_vertex, f"{target}: byte {pos}")
         rec = np.frombuffer(raw, dtype=dtype, count=n_vertex, offset=pos)
         data = (
             np.column_stack([rec[f"f{i}"].astype(float) for i in range(len(types))])
@@ -284,14 +354,16 @@ def read_csv(path: str | os.PathLike[str]) -> PointCloud:
     Raises:
         MalformedFile: missing file, missing columns, bad numbers (with the line number).
     """
+    from bushing_pin.io import read_text_file
+
     target = Path(path)
-    try:
-        text = target.read_bytes().decode("utf-8-sig")  # a UTF-8 byte-order mark is allowed
-    except OSError as exc:
-        raise MalformedFile(f"cannot read {target}: {exc}") from exc
-    except UnicodeDecodeError as exc:
-        line = text_line(target, exc.start)
-        raise MalformedFile(f"{target}:{line}: not UTF-8 text (byte {exc.start}: {exc.reason}); binary data?") from None
+    text = read_text_file(target, "cloud file", MAX_CLOUD_BYTES)  # size checked first; UTF-8, BOM, no NUL
+    if text.count("\n") > MAX_CLOUD_POINTS:  # before anything is parsed (comments and blank lines counted)
+        n_rows = sum(1 for line in io.StringIO(text) if line.strip() and not line.lstrip().startswith("#"))
+        _refuse_points(n_rows - 1, str(target))
+    fast = _csv_fast(text, target)
+    if fast is not None:
+        return fast
     names: list[str] | None = None
     rows: list[list[float]] = []
     for lineno, row in enumerate(csv.reader(io.StringIO(text)), start=1):
@@ -305,10 +377,39 @@ def read_csv(path: str | os.PathLike[str]) -> PointCloud:
         try:
             rows.append([float(v) for v in row])
         except ValueError as exc:
-            raise MalformedFile(f"{target}:{lineno}: bad number ({exc})") from exc
+            raise MalformedFile(f"{target}:{lineno}: bad number ({excerpt(str(exc), 80)})") from None
     if names is None:
         raise MalformedFile(f"{target}: empty file (no header row)")
     data = np.array(rows, dtype=float).reshape(len(rows), len(names))
+    return _from_columns(names, data, str(target))
+
+
+def _csv_fast(text: str, target: Path) -> PointCloud | None:
+    """The cloud of a plain CSV (no quotes, no comment after the header) parsed by NumPy; ``None`` otherwise."""
+    if '"' in text:
+        return None
+    head_end, pos = -1, 0
+    while pos < len(text):  # the header: the first line that is neither blank nor a comment
+        end = text.find("\n", pos)
+        end = len(text) if end < 0 else end
+        line = text[pos:end]
+        if line.strip() and not line.lstrip().startswith("#"):
+            head_end = end
+            break
+        pos = end + 1
+    if head_end < 0 or "#" in text[head_end:]:
+        return None
+    names = [c.strip().lower() for c in text[pos:head_end].split(",")]
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # no data rows: a warning, then an empty table
+            data = np.loadtxt(io.StringIO(text[head_end:]), dtype=float, delimiter=",", ndmin=2, comments=None)
+    except ValueError:
+        return None  # the slow path names the line
+    if data.size == 0:
+        data = np.zeros((0, len(names)))
+    if data.shape[1] != len(names):
+        return None
     return _from_columns(names, data, str(target))
 
 

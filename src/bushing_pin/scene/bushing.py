@@ -22,9 +22,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from bushing_pin.errors import InvalidParameter
+from bushing_pin.io.structured import load_yaml_file
 from bushing_pin.spatial import axis_angle
 
 #: Table 1, 3D model bushing: axis point (m), direction, radius (m).
@@ -45,8 +45,7 @@ def _packaged_defaults() -> tuple[dict[str, list[float]], dict[str, float]]:
     Returns:
         ``(vectors, scalars)``: the 3-vectors (``point``, ``direction``) and the numbers (m, kg).
     """
-    with open(Path(__file__).with_name("default_scene.yaml"), encoding="utf-8") as fh:
-        section = yaml.safe_load(fh)["bushing"]
+    section = load_yaml_file(Path(__file__).with_name("default_scene.yaml"), "packaged scene file")["bushing"]
     section.pop("color")
     vectors = {k: [float(x) for x in v] for k, v in section.items() if isinstance(v, list)}
     scalars = {k: float(v) for k, v in section.items() if not isinstance(v, list)}

@@ -9,15 +9,15 @@ naming the key and the YAML line.
 from __future__ import annotations
 
 import os
-import re
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
 
-from bushing_pin.errors import BushingPinError, InvalidParameter, MalformedFile
+from bushing_pin.errors import BushingPinError, InvalidParameter, MalformedFile, excerpt
 from bushing_pin.io import read_text_file
+from bushing_pin.io.structured import compose_yaml, construct
 from bushing_pin.scene.bushing import Bushing
 from bushing_pin.scene.hall import DEFAULT_SCENE_PATH, GROUND, Floor, OutletDevice, Scene, Transformer, Trolley, Wall
 
@@ -64,23 +64,9 @@ _POSITIVE = {
 
 #: Largest scene file read (bytes): the packaged one is about 2 kB.
 MAX_SCENE_BYTES = 1_000_000
-
-
-class _Loader(yaml.SafeLoader):
-    """SafeLoader that reads every float notation of YAML 1.2 as a number (``1e-1``, ``5E3``, ``.5``).
-
-    PyYAML follows YAML 1.1, where a float needs a dot (``1e-1`` is the string "1e-1").
-    """
-
-
-_Loader.yaml_implicit_resolvers = {k: list(v) for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()}
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?$"),
-    list("-+0123456789."),
-)
-for _first in list("-+0123456789."):  # the YAML 1.1 int resolver must not win over "1e3" (it does not match it)
-    _Loader.yaml_implicit_resolvers[_first].sort(key=lambda item: item[0] != "tag:yaml.org,2002:int")
+#: Largest magnitude of a scene number: lengths and coordinates (m); the keys below have their own.
+MAX_SCENE_METRES = 1e3
+_MAGNITUDE = {"mass": 1e6, "rating": 1e10}  # kg, Pa
 
 
 def load_scene(path: str | os.PathLike[str] | None = None) -> Scene:
@@ -104,15 +90,7 @@ def load_scene(path: str | os.PathLike[str] | None = None) -> Scene:
 def _read_yaml(path: Path) -> dict[str, tuple[object, int, str]]:
     """Flat ``{"section.key": (value, line, path)}`` of a scene file (1-based lines)."""
     text = read_text_file(path, "scene file", MAX_SCENE_BYTES)
-    try:
-        root = yaml.compose(text, Loader=_Loader)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" line {mark.line + 1}" if mark is not None else ""
-        problem = " ".join(str(getattr(exc, "problem", None) or exc).split())
-        raise MalformedFile(f"scene file {path}:{where} is not valid YAML: {problem}") from None
-    except RecursionError:
-        raise MalformedFile(f"scene file {path}: nested too deeply to be a scene") from None
+    root = compose_yaml(text, f"scene file {path}")  # bounded: depth, aliases, tags, keys, integers
     if root is None:
         return {}
     if not isinstance(root, yaml.MappingNode):
@@ -124,26 +102,20 @@ def _read_yaml(path: Path) -> dict[str, tuple[object, int, str]]:
         section = knode.value
         line = knode.start_mark.line + 1
         if section not in _SECTIONS:
-            raise MalformedFile(f"{path}: line {line}: unknown section {section!r} (allowed: {', '.join(_SECTIONS)})")
+            raise MalformedFile(
+                f"{path}: line {line}: unknown section {section[:40]!r} (allowed: {', '.join(_SECTIONS)})"
+            )
         if not isinstance(vnode, yaml.MappingNode):
             raise MalformedFile(f"{path}: line {line}: section {section!r} must be a mapping of keys")
         for k2, v2 in vnode.value:
             key = k2.value
             if key not in _SECTIONS[section]:
                 raise MalformedFile(
-                    f"{path}: line {k2.start_mark.line + 1}: unknown key {section}.{key} "
+                    f"{path}: line {k2.start_mark.line + 1}: unknown key {section}.{key[:40]} "
                     f"(allowed: {', '.join(_SECTIONS[section])})"
                 )
-            out[f"{section}.{key}"] = (_construct(v2), v2.start_mark.line + 1, str(path))
+            out[f"{section}.{key}"] = (construct(v2, f"scene file {path}"), v2.start_mark.line + 1, str(path))
     return out
-
-
-def _construct(node: yaml.Node) -> object:
-    loader = _Loader("")
-    try:
-        return loader.construct_object(node, deep=True)
-    finally:
-        loader.dispose()
 
 
 def _value(values: dict, name: str) -> Any:
@@ -158,7 +130,7 @@ def _value(values: dict, name: str) -> Any:
         return None
     if name == "reference.frame":
         if not isinstance(raw, str) or not raw.strip():
-            raise MalformedFile(f"{where} = {raw!r} must be the name of a frame of the robot (e.g. base_link)")
+            raise MalformedFile(f"{where} = {excerpt(raw)} must be the name of a frame of the robot (e.g. base_link)")
         return raw.strip()
     length = _VECTOR_LEN.get(key, 0)
     if key in _VECTOR_LEN:
@@ -167,33 +139,37 @@ def _value(values: dict, name: str) -> Any:
         elif name == "transformer.center":
             length = 3
         if not isinstance(raw, list) or len(raw) != length:
-            raise MalformedFile(f"{where} = {raw!r} must be a list of {length} numbers")
+            raise MalformedFile(f"{where} = {excerpt(raw)} must be a list of {length} numbers")
         try:
-            vec = tuple(_number(x) for x in raw)
+            vec = tuple(_number(x, MAX_SCENE_METRES) for x in raw)
         except (TypeError, ValueError):
-            raise MalformedFile(f"{where} = {raw!r} must be a list of {length} numbers") from None
+            raise MalformedFile(
+                f"{where} = {excerpt(raw)} must be a list of {length} numbers of magnitude <= {MAX_SCENE_METRES:g}"
+            ) from None
         if key == "color" and not all(0.0 <= x <= 1.0 for x in vec):
-            raise MalformedFile(f"{where} = {raw!r}: colour components must lie in [0, 1]")
+            raise MalformedFile(f"{where} = {excerpt(raw)}: colour components must lie in [0, 1]")
         if key in ("x_range", "y_range") and not vec[0] < vec[1]:
-            raise MalformedFile(f"{where} = {raw!r} must be [min, max] with min < max (m)")
+            raise MalformedFile(f"{where} = {excerpt(raw)} must be [min, max] with min < max (m)")
         if key == "size" and not all(x > 0 for x in vec):
-            raise MalformedFile(f"{where} = {raw!r}: sizes must be > 0 (m)")
+            raise MalformedFile(f"{where} = {excerpt(raw)}: sizes must be > 0 (m)")
         return vec
     try:
-        number = _number(raw)
+        number = _number(raw, _MAGNITUDE.get(key, MAX_SCENE_METRES))
     except (TypeError, ValueError):
         extra = " or 'ground'" if key == "z" else ""
-        raise MalformedFile(f"{where} = {raw!r} must be a number{extra}") from None
+        limit = _MAGNITUDE.get(key, MAX_SCENE_METRES)
+        raise MalformedFile(f"{where} = {excerpt(raw)} must be a number{extra} of magnitude <= {limit:g}") from None
     if key in _POSITIVE and number <= 0:
         raise MalformedFile(f"{where} = {number!r} must be > 0")
     return number
 
 
-def _number(x: object) -> float:
+def _number(x: object, limit: float) -> float:
+    """A finite number of magnitude <= ``limit`` (else ``TypeError`` / ``ValueError``)."""
     if isinstance(x, bool) or not isinstance(x, (int, float)):
         raise TypeError(x)
-    value = float(x)
-    if not np.isfinite(value):
+    value = float(x)  # integers have at most MAX_INT_DIGITS digits (the loader), so this cannot overflow
+    if not (np.isfinite(value) and abs(value) <= limit):
         raise ValueError(x)
     return value
 

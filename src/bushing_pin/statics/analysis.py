@@ -1,8 +1,9 @@
 """The statics of the whole machine, at one configuration or batched over many.
 
-:class:`Statics` puts the pieces together for a manipulator and the specification its URDF was
-rendered with: masses and centres of mass (:mod:`~bushing_pin.statics.bodies`), the payload on the
-hooks (:mod:`~bushing_pin.statics.payload`), the supports of both states
+:class:`Statics` puts the pieces together for a manipulator and what its URDF says of its supports,
+cylinders and ratings (:attr:`Manipulator.equipment <bushing_pin.model.Manipulator.equipment>`):
+masses and centres of mass (:mod:`~bushing_pin.statics.bodies`), the payload on the hooks
+(:mod:`~bushing_pin.statics.payload`), the supports of both states
 (:mod:`~bushing_pin.statics.supports`), stability (:mod:`~bushing_pin.statics.stability`),
 support reactions (:mod:`~bushing_pin.statics.reactions`), joint efforts
 (:mod:`~bushing_pin.statics.efforts`) and cylinders (:mod:`~bushing_pin.statics.hydraulics`).
@@ -20,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from bushing_pin.dimensions import ManipulatorSpec
+from bushing_pin.equipment import Equipment, require_equipment
 from bushing_pin.errors import InvalidParameter
 from bushing_pin.io import q_json
 from bushing_pin.load.loadcase import HOOK_FRAMES, PAPER_G
@@ -191,22 +192,24 @@ class Statics:
 
     Args:
         arm: the manipulator (nominal or calibrated; any root).
-        spec: the specification its URDF was rendered with (supports, cylinders); default the defaults.
+        equipment: supports (m), cylinders (m) and ratings (Pa); default: the URDF's own (``arm.equipment``),
+            never defaults.
         g: gravitational acceleration (m/s^2), along ``-z`` of ``base_link``.
 
     Raises:
-        InvalidParameter: the model lacks the support or pin frames, or they disagree with ``spec``.
+        InvalidParameter: the URDF has no equipment block (another robot) and no ``equipment`` is given, the
+            model lacks the support or pin frames, or they disagree with the equipment.
     """
 
-    def __init__(self, arm: Manipulator, spec: ManipulatorSpec | None = None, *, g: float = PAPER_G) -> None:
+    def __init__(self, arm: Manipulator, equipment: Equipment | None = None, *, g: float = PAPER_G) -> None:
         self.oMb = arm.fixed_placement(BASE_FRAME) if arm.model.existFrame(BASE_FRAME) else pin.SE3.Identity()
         arm = arm.rooted_at(BASE_FRAME) if arm.model.existFrame(BASE_FRAME) else arm
         self.arm = arm
-        self.spec = spec or ManipulatorSpec()
+        self.equipment = equipment or require_equipment(arm.equipment, arm.source, "the statics")
         self.mass = MassModel(arm)
         self.efforts = EffortModel(arm, g)
-        self.cylinders = CylinderModel(arm, self.spec.hydraulics)
-        self.supports = {s: SupportSet.from_model(arm, s, self.spec.supports) for s in SUPPORT_STATES}
+        self.cylinders = CylinderModel(arm, self.equipment)
+        self.supports = {s: SupportSet.from_model(arm, s, self.equipment.supports) for s in SUPPORT_STATES}
         self._hooks = [ScrewModel.from_pinocchio(arm.model, h) for h in HOOK_FRAMES]
 
     @property
@@ -340,7 +343,7 @@ class Statics:
         kin = self.mass.kinematics(qa[None])
         v = self.arm.velocity_limit
         for loads in self.cylinders.loads(qa[None], kin, tau[None], v[None]):
-            cyl = self.spec.hydraulics.cylinders[loads.joint]
+            cyl = self.equipment.cylinders[loads.joint]
             speed = abs(float(loads.rod_speed[0]))
             flows[loads.joint] = (cyl.piston_area * speed, cyl.annulus_area * speed)
         return Snapshot(

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bushing_pin.dimensions import Hydraulics
+from bushing_pin.equipment import Equipment, require_equipment
 from bushing_pin.errors import InvalidParameter
 from bushing_pin.model import Manipulator
 from bushing_pin.poe import ScrewModel
@@ -64,14 +64,19 @@ class CylinderModel:
 
     Args:
         arm: the manipulator (its URDF has the luffing pin frames).
-        hydraulics: the cylinders the URDF was rendered with.
+        equipment: the cylinders (m) and the rated pressure (Pa); default: the URDF's own (``arm.equipment``).
+
+    Raises:
+        InvalidParameter: a URDF without an equipment block (and no ``equipment``), a cylinder on a
+            revolute joint other than the luffing joint, or pins that do not ride on the luffing joint.
+        UnknownName: a cylinder on a joint the model does not have.
     """
 
-    def __init__(self, arm: Manipulator, hydraulics: Hydraulics | None = None) -> None:
+    def __init__(self, arm: Manipulator, equipment: Equipment | None = None) -> None:
         self.arm = arm
-        self.hydraulics = hydraulics or Hydraulics()
-        self.joint_index = {name: arm.joint_index(name) for name in self.hydraulics.cylinders}
-        for name in self.hydraulics.cylinders:
+        self.equipment = equipment or require_equipment(arm.equipment, arm.source, "the cylinder loads")
+        self.joint_index = {name: arm.joint_index(name) for name in self.equipment.cylinders}
+        for name in self.equipment.cylinders:
             kind = arm.joints[self.joint_index[name]].kind
             if name != LUFFING and kind != "prismatic":
                 raise InvalidParameter(f"joint {name} is {kind}: only prismatic joints have direct cylinders")
@@ -110,7 +115,7 @@ class CylinderModel:
         N = Q.shape[0]
         qd = np.zeros_like(Q) if qd is None else np.asarray(qd, dtype=float)
         out = []
-        for name, cyl in self.hydraulics.cylinders.items():
+        for name, cyl in self.equipment.cylinders.items():
             i = self.joint_index[name]
             if name == LUFFING:
                 length, arm = self.luffing_geometry(Q, kin)
@@ -122,6 +127,6 @@ class CylinderModel:
             pressure = np.abs(force) / np.where(push, cyl.piston_area, cyl.annulus_area)
             flow = np.abs(speed) * np.where(speed >= 0, cyl.piston_area, cyl.annulus_area)
             out.append(
-                CylinderLoads(name, force, length, arm, pressure, push, speed, flow, self.hydraulics.pressure_rating)
+                CylinderLoads(name, force, length, arm, pressure, push, speed, flow, self.equipment.pressure_rating)
             )
         return out

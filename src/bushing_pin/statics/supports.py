@@ -2,9 +2,9 @@
 
 With the balance legs deployed the machine stands on its pads (frames ``*_pad`` of the URDF), with
 them retracted on its wheels (frames ``*_wheel_contact``). The contact points are read from the
-Pinocchio model; the contact areas (pads, tyre patches) come from the
-:class:`~bushing_pin.dimensions.Supports` specification the URDF was rendered with, and the two are
-checked against each other. The support polygon is the convex hull of the contact points seen from
+Pinocchio model; the contact areas (pads, tyre patches) from the URDF's equipment block
+(:attr:`Manipulator.equipment <bushing_pin.model.Manipulator.equipment>`, never defaults), and the
+layout of the two is checked against each other. The support polygon is the convex hull of the contact points seen from
 above (``base_link`` x-y, counter-clockwise); all contacts lie in the floor plane.
 """
 
@@ -16,6 +16,7 @@ import numpy as np
 from scipy.spatial import ConvexHull
 
 from bushing_pin.dimensions import Supports
+from bushing_pin.equipment import require_equipment
 from bushing_pin.errors import InvalidParameter
 from bushing_pin.model import Manipulator
 
@@ -79,15 +80,16 @@ class SupportSet:
         Args:
             arm: the manipulator (its URDF has the frames ``*_pad`` and ``*_wheel_contact``).
             state: ``"deployed"`` or ``"retracted"``.
-            supports: the support specification the URDF was rendered with (default: the defaults).
+            supports: the supports (m); default: the URDF's own (``arm.equipment``).
 
         Raises:
-            InvalidParameter: unknown state, fewer than three contacts, contacts not in one plane,
-                or a layout that is not the specification's (another ``--set leg_track=...``).
+            InvalidParameter: unknown state, a URDF without an equipment block (and no ``supports``),
+                fewer than three contacts, contacts not in one plane, or a layout that is not the one
+                ``supports`` gives.
         """
         if state not in SUPPORT_STATES:
             raise InvalidParameter(f"support state must be one of {SUPPORT_STATES}, got {state!r}")
-        spec = supports or Supports()
+        spec = supports or require_equipment(arm.equipment, arm.source, "the support polygon").supports
         suffix = _SUFFIX[state]
         names = tuple(f.name for f in arm.model.frames if f.name.endswith(suffix))
         if len(names) < 3:
@@ -104,9 +106,8 @@ class SupportSet:
         want = (spec.leg_track, spec.leg_base) if state == "deployed" else (spec.wheel_track, spec.wheel_base)
         if not np.allclose(span, want, atol=1e-9):
             raise InvalidParameter(
-                f"the model's {state} supports span {span[0]:.4g} m x {span[1]:.4g} m but the supports "
-                f"specification says {want[0]:.4g} m x {want[1]:.4g} m; "
-                "pass the specification the URDF was rendered with"
+                f"{arm.source}: the {state} supports' frames span {span[0]:.4g} m x {span[1]:.4g} m but its "
+                f"supports say {want[0]:.4g} m x {want[1]:.4g} m; regenerate it with `bushing-pin urdf`"
             )
         area = spec.pad_area if state == "deployed" else spec.tyre_contact_area
         return cls(state, names, points, float(area))

@@ -206,7 +206,7 @@ def line_path(
             1e-4 for the three heavy sliding axes). Each step first tries the joints of weight >= 1e-3
             alone (along the boom: the boom translation only) and adds the heavy ones only if needed.
         step: path sample spacing (m).
-        deflection: optional callable ``q -> (3,)`` predicted static deflection of the
+        deflection (Callable | None): optional callable ``q -> (3,)`` predicted static deflection of the
             loaded hook (m, base frame); the commanded nominal position is the line
             point minus it, so the loaded hook runs on the line (load compensation).
 
