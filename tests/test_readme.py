@@ -1,36 +1,15 @@
-"""The README is true to today's code: its derived blocks are current, its examples run, its CLI table
-names every command."""
+"""The README (README.new.md once swapped in) is true to today's code: its CLI table names every command and
+its links resolve. Its former derived blocks live in docs/ now (limits: docs/limits.md; demo-output,
+demo-time: docs/getting-started.md; bench-startup: docs/performance.md) and tests/test_site.py checks
+them, as it runs the Python blocks that moved into the guides."""
 
 from __future__ import annotations
 
-import importlib.util
 import re
-import shutil
-
-import numpy as np
-import pytest
 
 from tests.conftest import REPO
 
 README = (REPO / "README.md").read_text(encoding="utf-8")
-
-
-def _script():
-    spec = importlib.util.spec_from_file_location("update_readme", REPO / "scripts" / "update_readme.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_limits_block_is_current():
-    script = _script()
-    assert script.block(README, "limits") == script.limits_table(), "run `.venv/bin/python scripts/update_readme.py`"
-
-
-def test_measured_blocks_are_filled():
-    script = _script()
-    for name in ("demo-output", "demo-time", "bench-startup"):
-        assert "?" not in script.block(README, name) and script.block(README, name).strip(), name
 
 
 def test_cli_table_names_every_command():
@@ -47,42 +26,13 @@ def test_cli_table_names_every_command():
                     assert re.search(rf"calibrate [a-z /]*\b{inner}\b", README), f"README misses `{name} {inner}`"
 
 
-@pytest.mark.slow
-def test_python_examples_run(tmp_path, monkeypatch):
-    """Every ```python block runs, in order, in one namespace seeded with the inputs the text names."""
-    from bushing_pin import Manipulator
-    from bushing_pin.scene import load_scene
-    from bushing_pin.workflow.pipeline import run_replacement
+def test_readme_is_short_and_its_links_resolve():
+    assert len(README.splitlines()) <= 300
+    targets = re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", README)
+    missing = [t for t in targets if not t.startswith("http") and not (REPO / t).exists()]
+    assert missing == [], missing
 
-    arm = Manipulator.from_urdf()
-    rng = np.random.default_rng(1)
-    q_now = arm.random_configuration(rng)
-    targets = [arm.frame_placement(arm.random_configuration(rng)) for _ in range(4)]
-    scene = load_scene()
-    plan = run_replacement(arm, scene).plan
-    t, Q, _, modes = plan.timeline(dt=5.0)
-    names = {
-        "p": targets[0].translation,
-        "b": targets[0].rotation[:, 1],
-        "q_now": q_now,
-        "q_start": q_now,
-        "w": np.ones(7),
-        "P": np.array([x.translation for x in targets]),
-        "B": np.array([x.rotation[:, 1] for x in targets]),
-        "p_lower": scene.bushing.hook_target("lower", 0.0),
-        "p_upper": scene.bushing.hook_target("upper", 0.0),
-        "plan": plan,
-        "Q": Q,
-        "t": t,
-        "mask": np.array([m == "carried" for m in modes]),
-    }
-    monkeypatch.chdir(tmp_path)
-    for name in ("calibrated.urdf", "true.urdf"):
-        shutil.copy(arm.source, tmp_path / name)
-    namespace: dict = dict(names)
-    for k, code in enumerate(re.findall(r"```python\n(.*?)```", README, re.S)):
-        try:
-            exec(compile(code, f"README.md python block {k}", "exec"), namespace)
-        except Exception as exc:  # pragma: no cover - the message is the point
-            pytest.fail(f"README python block {k} fails: {type(exc).__name__}: {exc}")
-        namespace.update(names)  # the next block's inputs as its text names them (block 0 reuses p for (N, 3))
+
+def test_every_job_links_its_guide():
+    for guide in ("urdf", "calibrate", "hand-eye", "fit-scan", "replacement", "budget"):
+        assert f"(docs/guides/{guide}.md)" in README, guide
