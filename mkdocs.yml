@@ -54,6 +54,8 @@ nav:
       - Fit a scan (bushing localisation): guides/fit-scan.md
       - Plan and simulate the replacement: guides/replacement.md
       - Uncertainty budget and GO / NO-GO: guides/budget.md
+      - Commission from measured files: guides/commission.md
+      - Monte Carlo on a Dask cluster: guides/cluster.md
   - Concepts:
       - World and belief: concepts/world-and-belief.md
       - Frames: concepts/frames.md
@@ -73,6 +75,7 @@ nav:
       - bushing_pin.workflow: api/workflow.md
       - bushing_pin.viz: api/viz.md
       - bushing_pin.budget: api/budget.md
+      - bushing_pin.commission: api/commission.md
       - bushing_pin.pipeline: api/pipeline.md
       - bushing_pin.io: api/io.md
       - bushing_pin.cli: api/cli.md

@@ -1,7 +1,16 @@
 """The uncertainty budget against end-to-end Monte Carlo commissionings, and what the trials cost.
 
-Two parts (nothing here is asserted in tests; the tests run 40-60 trials):
+Three parts (nothing here is asserted in tests; the tests run 40-60 trials):
 
+0. **one trial, before and after** (``--against REV``, default ``HEAD``): the committed package of ``REV``
+   (``git archive`` into a temporary folder; the index and the work tree are not touched), the work tree with
+   the cylinder fit's full search forced (``full_search=True``: the path before the hinted one), and the work
+   tree, each in its own process (the same package name), interleaved runs of ``--trial-runs`` trials on one
+   core, the same seeds; ratios with their range (:mod:`benchmarks._timing`). ``REV``'s estimators may differ
+   (its trials need not equal the work tree's bit for bit), so what is compared is what the Monte Carlo
+   reports: each variant's coverage and standard-deviation ratios against the work tree's pooled prediction,
+   and whether they agree with the work tree's within three sampling errors (coverage:
+   ``sqrt(2 * 0.95 * 0.05 / n)``; a ratio: ``ratio * sqrt(2 / (2 (n - 1)))``, two independent estimates);
 1. **speed**: the same trials in one process (what a user would write: a loop) and over a
    :class:`concurrent.futures.ProcessPoolExecutor` of every core (``bushing_pin.budget.monte_carlo``),
    interleaved runs (:mod:`benchmarks._timing`), ratios with their range;
@@ -17,12 +26,15 @@ from __future__ import annotations
 
 import argparse
 import os
+import subprocess
 import sys
+import tempfile
+from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
-from benchmarks._timing import Case, interleaved, machine, table
+from benchmarks._timing import Case, Timing, interleaved, machine, table
 from bushing_pin.budget import (
     CommissioningSettings,
     MonteCarloRun,
@@ -48,6 +60,81 @@ def speed(settings: CommissioningSettings, trials: int, runs: int) -> str:
     return table(rows, rows[0], unit="trials")
 
 
+_TRIALS = """
+import functools, sys, time
+import numpy as np
+from bushing_pin.budget import prepare
+from bushing_pin.budget.montecarlo import trial
+from bushing_pin.model import Manipulator
+if sys.argv[3] == "full":  # the cylinder fit's full search, as before its hinted path
+    from bushing_pin.scan.cylinder import fit_cylinder
+    localise_module = sys.modules["bushing_pin.scan.localise"]
+    localise_module.fit_cylinder = functools.partial(fit_cylinder, full_search=True)
+p = prepare(Manipulator.from_urdf())
+trial(p, 999)  # warm: imports, caches
+n, first = int(sys.argv[1]), int(sys.argv[2])
+t = time.perf_counter()
+e = np.array([trial(p, s) for s in range(first, first + n)])
+print(time.perf_counter() - t)
+np.save(sys.argv[4], e)
+"""
+
+
+def _agreement(expected, errors: dict[str, np.ndarray]) -> str:
+    """Each variant's coverage and std ratios against ``expected``; agreement with the last within 3 sampling errors."""
+    runs = {k: validate(expected, MonteCarloRun(np.arange(len(e)), e, (), 0.0, 1)) for k, e in errors.items()}
+    ref_name = list(runs)[-1]
+    ref = runs[ref_name]
+    lines = [f"{'variant':34s} {'worst |cov - 95 %|':>19s} {'RMS std ratio':>14s} {'agrees with ' + ref_name:>30s}"]
+    for name, v in runs.items():
+        n = v.n
+        ok = True
+        ratios = []
+        for st, hooks in v.checks.items():
+            for h, c in hooks.items():
+                r = ref.checks[st][h]
+                ok &= abs(c.coverage - r.coverage) <= 3 * np.sqrt(2 * 0.95 * 0.05 / n)
+                ok &= bool(np.all(np.abs(c.std_ratio - r.std_ratio) <= 3 * r.std_ratio * np.sqrt(1.0 / (n - 1))))
+                ratios.append(c.std_ratio)
+        rms = float(np.sqrt(np.mean(np.square(ratios))))
+        lines.append(f"{name:34s} {100 * v.worst()[0]:18.2f}% {rms:14.3f} {'yes' if ok else 'NO':>30s}")
+    return "\n".join(lines) + f"\n({n} trials each, same seeds)"
+
+
+def trial_against(rev: str, trials: int, runs: int, expected) -> str:
+    """One trial of ``rev``'s package against the work tree's (part 0 of the module docstring)."""
+    root = Path(__file__).resolve().parents[1]
+    with tempfile.TemporaryDirectory() as tmp:
+        archive = subprocess.run(
+            ["git", "-C", str(root), "archive", rev, "src", "urdf", "xacro"], capture_output=True, check=True
+        )
+        subprocess.run(["tar", "-x", "-C", tmp], input=archive.stdout, check=True)
+        trees = {
+            f"{rev} (before)": (Path(tmp) / "src", "as is"),
+            "work tree, full cylinder search": (root / "src", "full"),
+            "work tree (after)": (root / "src", "as is"),
+        }
+        samples: dict[str, list[float]] = {k: [] for k in trees}
+        errors: dict[str, list[np.ndarray]] = {k: [] for k in trees}
+        for k in range(runs):
+            for i, (name, (src, mode)) in enumerate(trees.items()):
+                env = {**os.environ, "PYTHONPATH": str(src), "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+                out_file = Path(tmp) / f"errors_{i}_{k}.npy"
+                out = subprocess.run(
+                    [sys.executable, "-c", _TRIALS, str(trials), str(1000 + k * trials), mode, str(out_file)],
+                    capture_output=True,
+                    text=True,
+                    check=True,
+                    env=env,
+                    cwd=tmp,
+                ).stdout.split()
+                samples[name].append(float(out[0]))
+                errors[name].append(np.load(out_file))
+    rows = [Timing(name, tuple(v), trials) for name, v in samples.items()]
+    agree = _agreement(expected, {k: np.concatenate(v) for k, v in errors.items()})
+    return table(rows, rows[0], unit="trials") + "\n\n" + agree
+
+
 def main(argv: list[str] | None = None) -> int:
     """Print the speed table and the validation of ``--trials`` trials."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -55,6 +142,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--profiler-noise", type=float, default=5e-4, help="profiler range noise, 1 sigma (m)")
     p.add_argument("--speed-trials", type=int, default=60, help="trials per speed run (default 60; 0: no speed part)")
     p.add_argument("--runs", type=int, default=3, help="interleaved speed runs (default 3)")
+    p.add_argument("--against", default="HEAD", help="git revision whose trial to compare with (default HEAD)")
+    p.add_argument("--trial-runs", type=int, default=5, help="interleaved runs of part 0 (default 5; 0: skip)")
+    p.add_argument("--trial-trials", type=int, default=20, help="trials per run of part 0 (default 20)")
     p.add_argument("--worlds", type=int, default=32, help="commissionings pooled into the prediction (default 32)")
     p.add_argument("--tight", type=float, default=1.5e-4, help="a tight clearance to compare p_hit at (m)")
     p.add_argument("--save", default=None, help="write the trials' errors (m) to this .npz")
@@ -62,14 +152,19 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     settings = CommissioningSettings(profiler_sigma=args.profiler_noise)
     print(machine())
-    if args.speed_trials:
-        print(f"\nspeed: {args.speed_trials} trials per run, {args.runs} interleaved runs")
-        print(speed(settings, args.speed_trials, args.runs))
     prepared = prepare(Manipulator.from_urdf(), settings)
     c, _ = commission(prepared, 0)
     budget = budget_of(c)  # seed 0's commissioning: its decision
     sets = world_sources(prepared, range(args.worlds))  # what new worlds should scatter like
     expected = pooled_budget(sets, budget.clearance)
+    if args.trial_runs:
+        print(f"\none trial on one core: {args.against} against the work tree, {args.trial_trials} trials per run")
+        print(trial_against(args.against, args.trial_trials, args.trial_runs, expected))
+    if args.speed_trials:
+        print(f"\nspeed: {args.speed_trials} trials per run, {args.runs} interleaved runs")
+        print(speed(settings, args.speed_trials, args.runs))
+    if not args.trials and not args.load:
+        return 0
     if args.load:
         with np.load(args.load) as f:
             run = MonteCarloRun(f["seeds"], f["errors"], (), float(f["seconds"]), int(f["workers"]))

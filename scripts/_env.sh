@@ -26,7 +26,7 @@ fi
 if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$WANT" ] || ! "$VENV/bin/python" -c "import bushing_pin" 2>/dev/null; then
   if [ "${LATEST:-0}" = "1" ]; then
     echo "scripts: installing the newest releases pyproject.toml admits into $VENV (no lock)" >&2
-    "${PIP[@]}" install --quiet --upgrade --upgrade-strategy eager -e "$ROOT[test,docs]" >&2
+    "${PIP[@]}" install --quiet --upgrade --upgrade-strategy eager -e "$ROOT[test,docs,cluster]" >&2
   else
     echo "scripts: installing $LOCK into $VENV" >&2
     "${PIP[@]}" install --quiet --require-hashes --no-deps -r "$ROOT/$LOCK" >&2

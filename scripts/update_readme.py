@@ -7,10 +7,11 @@ docs/ (the documentation site; a block may move between them, every document hol
 * ``demo-time``: that run's wall time;
 * ``bench-startup``: the table of ``python -m benchmarks.bench_startup``;
 * ``limits``: the documented range of every bounded option, read from the argument parsers, and the
-  limits on files and products of options, read from the modules that enforce them.
+  limits on files and products of options, read from the modules that enforce them;
+* ``checks``: every estimator's self-checks (check, threshold, why), from ``bushing_pin.verdict.markdown_table``.
 
-Run from the repository root: ``.venv/bin/python scripts/update_readme.py [--only limits demo bench]``.
-``tests/test_readme.py`` and ``tests/test_site.py`` fail when the ``limits`` block is stale (the other
+Run from the repository root: ``.venv/bin/python scripts/update_readme.py [--only limits checks demo bench]``.
+``tests/test_readme.py`` and ``tests/test_site.py`` fail when the ``limits`` (``checks``) block is stale (the other
 blocks hold timings).
 """
 
@@ -62,8 +63,9 @@ def _show(value: float | None, unit: str) -> str:
 
 def _leaf_parsers(parser: argparse.ArgumentParser, prefix: str = ""):
     subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
-    if not subs:
+    if not subs or not all(a.required for a in subs):  # a command that also runs without an action (budget)
         yield prefix.strip(), parser
+    if not subs:
         return
     for action in subs:
         for name, child in action.choices.items():
@@ -72,6 +74,7 @@ def _leaf_parsers(parser: argparse.ArgumentParser, prefix: str = ""):
 
 def limits_table() -> str:
     """Markdown: every option whose type states a range, and the limits on files and products."""
+    from bushing_pin.budget import sweep as study
     from bushing_pin.calibration import csvtable
     from bushing_pin.cli import build_parser
     from bushing_pin.cli import repeatability as rep_cli
@@ -96,6 +99,8 @@ def limits_table() -> str:
     rows += [
         f"| `scan` | `--profiles` x `--points-per-profile` | at most {scan_cli.MAX_RAYS:,} rays |",
         f"| `repeatability` | `--samples` x `--iso-cycles` | at most {rep_cli.MAX_ISO_PATH_SAMPLES:,} |",
+        f"| `budget sweep` | values per option / points of the grid | at most {study.MAX_VALUES:,} / "
+        f"{study.MAX_POINTS:,} |",
         f"| `simulate`, `demo` | animation frames of the page | at most {MAX_FRAMES:,} |",
         f"| `--scene` | scene YAML file | at most {MAX_SCENE_BYTES:,} bytes |",
         f"| `--scene`, `--fixed-joints`, `--artefact` | YAML / JSON file | at most {structured.MAX_YAML_BYTES:,} "
@@ -149,14 +154,26 @@ def bench_startup() -> str:
     return "\n" + text + "\n"
 
 
+def checks_table() -> str:
+    """Markdown: every estimator's self-checks (check, threshold, why), from :mod:`bushing_pin.verdict`."""
+    from bushing_pin.verdict import markdown_table
+
+    return "\n" + markdown_table() + "\n"
+
+
+BLOCKS = ("limits", "checks", "demo", "bench")
+
+
 def main(argv: list[str] | None = None) -> None:
     """Regenerate the derived blocks (all, or those named by ``--only``) wherever they are."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--only", nargs="+", choices=("limits", "demo", "bench"), default=("limits", "demo", "bench"))
+    p.add_argument("--only", nargs="+", choices=BLOCKS, default=BLOCKS)
     args = p.parse_args(argv)
     bodies: dict[str, str] = {}
     if "limits" in args.only:
         bodies["limits"] = limits_table()
+    if "checks" in args.only:
+        bodies["checks"] = checks_table()
     if "demo" in args.only:
         out, seconds = demo_run()
         bodies["demo-output"] = "\n```\n" + out.rstrip("\n") + "\n```\n"

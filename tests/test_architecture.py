@@ -1,4 +1,4 @@
-"""Architecture rules the code must keep (issue 14): checked on the source, so a regression fails CI."""
+"""Architecture rules the code must keep: checked on the source, so a regression fails CI."""
 
 from __future__ import annotations
 
@@ -36,3 +36,15 @@ def test_nothing_writes_the_arms_shared_data():
         if pattern.search(line) and not line.lstrip().startswith(('"', "#"))
     ]
     assert offenders == [], offenders
+
+
+def test_no_issue_numbers_in_the_source():
+    """Comments and docstrings describe the code; its history lives in the CHANGELOG and git."""
+    tag = re.compile(r"\b[Ii]ssues? \d+")
+    hits = [
+        f"{p.relative_to(SRC)}:{i}"
+        for p in sorted(SRC.rglob("*.py"))
+        for i, line in enumerate(p.read_text(encoding="utf-8").splitlines(), 1)
+        if tag.search(line)
+    ]
+    assert hits == [], hits

@@ -84,6 +84,16 @@ def test_console_script_usage_error_is_one_line():
     )
     assert proc.returncode == 2
     assert proc.stderr.strip().count("\n") == 0 and "unrecognized arguments" in proc.stderr
+    assert proc.stderr.startswith("bushing-pin urdf: error:"), proc.stderr  # the command's name, not only the tool's
+
+
+def test_an_unknown_flag_of_a_nested_command_names_that_command(capsys):
+    from bushing_pin.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["calibrate", "scanner", "stations", "--bogus", "-o", "x.csv"])
+    err = capsys.readouterr().err.strip()
+    assert exc.value.code == 2 and err.startswith("bushing-pin calibrate scanner stations: error: unrecognized"), err
 
 
 def test_help_shows_examples():

@@ -23,7 +23,7 @@ def test_cli_table_names_every_command():
         for action in child._actions:
             if action.__class__.__name__ == "_SubParsersAction":
                 for inner in action.choices:
-                    assert re.search(rf"calibrate [a-z /]*\b{inner}\b", README), f"README misses `{name} {inner}`"
+                    assert re.search(rf"{name} [a-z /]*\b{inner}\b", README), f"README misses `{name} {inner}`"
 
 
 def test_readme_is_short_and_its_links_resolve():

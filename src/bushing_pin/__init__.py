@@ -46,6 +46,8 @@ if TYPE_CHECKING:
 
 
 def __getattr__(name: str) -> Any:
+    if name == "commission":  # a callable package: ``bushing_pin.commission(...)`` runs the commissioning
+        return importlib.import_module("bushing_pin.commission")
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'bushing_pin' has no attribute {name!r}")
@@ -55,4 +57,4 @@ def __getattr__(name: str) -> Any:
 
 
 def __dir__() -> list[str]:
-    return sorted([*globals(), *_LAZY])
+    return sorted([*globals(), *_LAZY, "commission"])

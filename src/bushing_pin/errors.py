@@ -75,6 +75,21 @@ class CalibrationRefused(BushingPinError):
     """
 
 
+class Untrustworthy(BushingPinError):
+    """An estimate that failed one of its own checks (:mod:`bushing_pin.verdict`): a refusal, exit status 3.
+
+    The message names the failed check and its figure; nothing is written. ``--accept-suspect`` turns
+    the refusal into a warning and records the verdict in the report.
+
+    Attributes:
+        verdict: the :class:`bushing_pin.verdict.Verdict` that failed (every check, passed or not).
+    """
+
+    def __init__(self, message: str, verdict: object = None) -> None:
+        super().__init__(message)
+        self.verdict = verdict
+
+
 class PlanRefused(BushingPinError):
     """A planned motion that is refused: it collides, tips the machine or overloads a joint."""
 

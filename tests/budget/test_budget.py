@@ -21,6 +21,7 @@ from bushing_pin.budget.sensitivity import (
     target_jacobians,
 )
 from bushing_pin.calibration.scanner import fit_scanner
+from bushing_pin.calibration.scanner_origin import OriginPrior
 from bushing_pin.calibration.scanner_stations import with_scanner
 from bushing_pin.errors import InvalidParameter
 from bushing_pin.load.fit import fea_problem, hook_figures, match_to_fea
@@ -110,11 +111,17 @@ def test_the_hand_eye_absorbs_calibration_errors_as_predicted(commissioned):
     step = rng.normal(size=len(res.base_indices)) * np.sqrt(np.diag(res.covariance))
     dx[res.base_indices] = step
     psi = np.array(pin.exp6(pin.Motion(c.hand_eye.psi)).homogeneous)
+    o = c.hand_eye.origin_prior
+    assert o is not None  # the commissioning fuses the calibration's scanner origin, as the demo pipeline does
+    R = psi[:3, :3]
+    # the same prior on the origin, for a correction applied on top of the commissioning's: t(psi) + R t(psi') = 0
+    origin = OriginPrior(R.T @ o.covariance @ R, shift=-R.T @ psi[:3, 3])
 
     def refit(x):  # the commissioning's hand-eye correction on the model's own calibrated scanner
         m = tracker_model(chain, res.layout, x, "model")
         m = with_scanner(m, "lower_scanner", np.array(m.model.frames[m.frame_id("lower_scanner")].placement) @ psi)
-        return fit_scanner(m, c.artefact_scan, c.prior, c.hand_eye.options, returns=c.hand_eye.kept).psi
+        opts = c.hand_eye.options
+        return fit_scanner(m, c.artefact_scan, c.prior, opts, returns=c.hand_eye.kept, origin_prior=origin).psi
 
     got = 0.5 * (refit(res.x + dx) - refit(res.x - dx))
     want = he.A_x @ step
@@ -193,6 +200,24 @@ def test_a_two_valued_source_has_its_own_region():
     ]
     bud = uncertainty_budget(src, _stations(), 1e-3)
     assert bud.hookup.region95["hook_tcp"] == pytest.approx(1.0, abs=1e-6)
+
+
+def test_the_chart_draws_the_hole_clearance_as_a_line():
+    """Issue 19 item 7: ``budget.png`` had no line for the clearance the bars are judged against."""
+    import matplotlib.pyplot as plt
+
+    b = 1e-4
+    src = [Source("repeatability", "backlash", np.repeat(np.eye(6)[None, :, :1], 2, axis=0), np.eye(1) * b**2, None)]
+    clearance = 0.37e-3  # m, a value no bar has
+    fig = uncertainty_budget(src, _stations(2), clearance).figure()
+    try:
+        for ax in fig.axes:
+            flat = [ln for ln in ax.get_lines() if np.allclose(ln.get_ydata(), clearance * 1e3, rtol=0, atol=1e-12)]
+            assert len(flat) == 1, "one horizontal line at the clearance (mm) per panel"
+        labels = fig.axes[0].get_legend_handles_labels()[1]
+        assert "hole clearance 0.37 mm" in labels
+    finally:
+        plt.close(fig)
 
 
 def test_the_decision_says_what_to_reduce(commissioned):

@@ -54,3 +54,51 @@ def test_default_scene(arm):
 @pytest.mark.slow
 def test_one_millimetre_of_profiler_noise(arm):
     check(arm, CommissioningSettings(profiler_sigma=1e-3), 40, 0.15e-3)
+
+
+def test_the_faster_trial_computes_exactly_what_it_did(arm):
+    """The trial's speed-ups are work done once (the FEA match's equations, the identification's rich
+    regressor), not approximations: a trial with them warm gives the errors of one built from scratch, bit for
+    bit, so the coverage and standard-deviation ratios of any Monte Carlo are those of the old trial."""
+    import dataclasses
+    import importlib
+
+    from bushing_pin.budget.commissioning import fea_targets, true_stiffness
+    from bushing_pin.budget.montecarlo import trial
+    from bushing_pin.load.fit import fea_problem
+
+    ident = importlib.import_module("bushing_pin.calibration.identify")  # the module, not the function
+
+    prepared = prepare(arm)
+    warm = [trial(prepared, s) for s in (1000, 1001)]
+    ident._STRUCTURAL.clear()
+    fresh = dataclasses.replace(prepared)  # a new Prepared: no cached FEA equations
+    assert "fea_equations" not in fresh.__dict__
+    assert all(np.array_equal(trial(fresh, s), w) for s, w in zip((1000, 1001), warm))
+    err = np.random.default_rng(3).normal(size=4) * 0.01
+    fea = prepared.fea
+    built = fea_problem(prepared.nominal, fea.nominal, fea_targets(err), fea.q)
+    cached = dataclasses.replace(prepared.fea_equations, goal=built.goal)
+    assert all(np.array_equal(built.parts[r], cached.parts[r]) for r in built.parts)
+    assert np.array_equal(true_stiffness(prepared, err).theta, true_stiffness(fresh, err).theta)
+
+
+def test_the_hinted_cylinder_fit_leaves_the_trials_as_they_were(arm, monkeypatch):
+    """The trial's localisation takes the cylinder fit's hinted path (the belief's axis, the profiler's noise);
+    seeded trials with the full search instead give the same hooks' errors to 1e-9 m (1e-5 of their ~0.1 mm
+    scatter: the solve's rounding), so the coverage and standard-deviation ratios are those of the full search."""
+    import functools
+    import sys
+
+    from bushing_pin.budget.montecarlo import trial
+    from bushing_pin.scan.cylinder import fit_cylinder
+
+    prepared = prepare(arm)
+    seeds = (1000, 1001, 1002)
+    hinted = [trial(prepared, s) for s in seeds]
+    localise_module = sys.modules["bushing_pin.scan.localise"]  # the module (the package exports the function)
+    monkeypatch.setattr(localise_module, "fit_cylinder", functools.partial(fit_cylinder, full_search=True))
+    full = [trial(prepared, s) for s in seeds]
+    for h, f in zip(hinted, full):
+        assert 1e-5 < np.abs(f).max() < 1e-2  # errors that test something
+        np.testing.assert_allclose(h, f, rtol=0, atol=1e-9)

@@ -52,12 +52,14 @@ def test_stations_writes_one_row_per_profile(tmp_path, capsys):
     assert "predicted standard errors" in capsys.readouterr().out
 
 
-def test_plan_is_the_deprecated_name_of_stations():
-    from bushing_pin.cli import build_parser
-    from bushing_pin.cli._calibrate_scanner import run_stations
+def test_the_old_spelling_plan_is_refused_naming_stations(capsys):
+    """``calibrate scanner plan`` (the name before ``stations``) is refused in one line that names the new one."""
+    from bushing_pin.cli import main
 
-    args = build_parser().parse_args(["calibrate", "scanner", "plan", "--stations", "4", "-o", "x.csv"])
-    assert args.func is run_stations and args.stations == 4
+    with pytest.raises(SystemExit) as exc:
+        main(["calibrate", "scanner", "plan", "--stations", "4", "-o", "x.csv"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert exc.value.code == 2 and len(err) <= 2 and "stations" in err[-1], err
 
 
 @pytest.mark.parametrize(

@@ -122,6 +122,45 @@ def test_range_jacobian_matches_central_differences(arm, artefact, rng):
         np.testing.assert_allclose(J[:, i], fd, atol=1e-6 * max(1.0, np.abs(fd).max()))
 
 
+def test_the_sphere_in_the_scanner_frame_is_the_world_intersection(rng):
+    """The sphere's ranges, normals and Jacobian, computed in each profile's scanner frame (one rotation per
+    profile), equal the world intersection of :meth:`Sphere.intersect` and :func:`range_derivatives` (the
+    form they replace) at random placements and corrections, misses (the closest approach) included: to
+    rounding (1e-12 relative)."""
+    from bushing_pin.calibration.artefact import range_derivatives
+
+    sphere = Sphere(np.array([1.9, 0.5, 1.75]), 0.1)
+    P, rays = 5, SETTINGS.ray_directions()[::10]
+    R = np.array([pin.exp3(rng.normal(size=3) * 0.3) for _ in range(P)])
+    # each profile's scanner about 0.6 m from the sphere along its own ray fan's middle
+    p = sphere.centre - np.einsum("pij,j->pi", R, [0.0, 0.0, 0.6]) + rng.normal(size=(P, 3)) * 0.02
+    prof = np.repeat(np.arange(P), len(rays))
+    model = RangeModel(R, p, np.tile(rays, (P, 1)), ArtefactPrior.tracker(sphere, TRACKER), prof)
+    for _ in range(3):
+        x = np.concatenate([rng.normal(size=6) * [1e-3, 1e-3, 1e-3, 2e-3, 2e-3, 2e-3], rng.normal(size=3) * 1e-4])
+        E = np.array(pin.exp6(pin.Motion(x[:6])).homogeneous)
+        o = p[prof] + R[prof] @ E[:3, 3]
+        u = np.einsum("kij,kj->ki", R[prof], model.rays @ E[:3, :3].T)
+        art = sphere.moved(x[6:])
+        t, n = art.intersect(o, u)
+        hit = np.isfinite(t)
+        assert 5 < hit.sum() < len(t)  # hits and misses
+        t_got, o_got, u_got, n_got = model.evaluate(x)
+        np.testing.assert_allclose(t_got[hit], t[hit], rtol=1e-12)
+        np.testing.assert_allclose(n_got[hit], n[hit], atol=1e-12)
+        np.testing.assert_allclose(o_got, o, atol=1e-12)
+        np.testing.assert_allclose(u_got, u, atol=1e-12)
+        miss = ~hit
+        t_miss = -np.einsum("ij,ij->i", u[miss], o[miss] - art.centre)  # the closest approach
+        np.testing.assert_allclose(t_got[miss], t_miss, rtol=1e-12)
+        dt_do, dt_du, dt_da = range_derivatives(art, o[hit], u[hit], t[hit], n[hit], x[6:])
+        a = np.einsum("kji,kj->ki", R[prof][hit], dt_do) @ E[:3, :3]
+        b = np.einsum("kji,kj->ki", R[prof][hit], dt_du) @ E[:3, :3]
+        want = np.hstack([np.hstack([a, np.cross(model.rays[hit], b)]) @ np.array(pin.Jexp6(pin.Motion(x[:6]))), dt_da])
+        got = model.jacobian(x)[hit]
+        np.testing.assert_allclose(got, want, atol=1e-12 * np.abs(want).max())
+
+
 # ---------------------------------------------------------------- recovery
 @pytest.mark.slow
 def test_mount_error_is_recovered_at_the_cramer_rao_floor(arm, stations):

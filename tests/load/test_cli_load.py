@@ -76,6 +76,20 @@ def test_repeatability_png_and_json(tmp_path, capsys):
     assert "Eq.45" in out and "counted twice" in out
 
 
+def test_repeatability_on_a_calibrated_urdf_commands_the_track_on_the_axis(arm, tmp_path, capsys):
+    """Issue 19 item 7: ``repeatability --urdf calibrated.urdf`` reported the commanded track 7.9 mm off the axis."""
+    from bushing_pin.ik.refine import TOLERANCE
+    from tests.load.conftest import calibrated_xml
+
+    urdf = tmp_path / "calibrated.urdf"
+    urdf.write_text(calibrated_xml(arm, 4))
+    assert main(["repeatability", "--urdf", str(urdf), "--samples", "11", "--ratio", "1:1", "--json"]) == 0
+    (report,) = json.loads(capsys.readouterr().out)["reports"]
+    assert report["path"]["max_fk_error_m"] <= TOLERANCE
+    for track in report["tracks"].values():  # loaded: off the axis by the deflection across it, no more
+        assert track["max_deviation_from_target_m"] <= track["max_deflection_m"] + TOLERANCE
+
+
 def test_repeatability_errors(capsys):
     assert main(["repeatability", "--arm-length", "0.2"]) == 2
     assert "boom_translation" in capsys.readouterr().err

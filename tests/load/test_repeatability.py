@@ -134,3 +134,44 @@ def test_png_with_compensation(arm, stiffness, path):
     comp = {"1:1": np.full((len(path.s), 2), 1e-5), "2:1": np.full((len(path.s), 2), 2e-5)}
     png = repeatability_png(reps, comp, dpi=50)
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5000
+
+
+def test_the_figure_legend_states_the_largest_value_of_its_curve(calibrated, stiffness):
+    """Issue 19 item 7: the demo's repeatability.png drew hook_tcp 0.5-4.7 mm and upper_hook 10-12 mm from the axis
+    while its legend said 0.866 mm (the Eq. 44 line distance, another quantity). Every "max X mm" of the legend must be
+    the largest value of the curve it labels, and the commanded track is on the axis on a calibrated model."""
+    import re
+
+    import matplotlib.pyplot as plt
+
+    from bushing_pin.ik.refine import TOLERANCE
+    from bushing_pin.load.path import extraction_path
+    from bushing_pin.load.plots import repeatability_figure
+
+    path = extraction_path(calibrated, n=21)
+    reps = [repeatability(calibrated, LoadCase.from_ratio(r), stiffness, path) for r in ("1:1", "2:1")]
+    comp = {"1:1": np.linspace(1e-5, 3e-5, 21)[:, None] * [1.0, 2.0]}
+    fig = repeatability_figure(reps, comp)
+    try:
+        top, bottom = fig.axes[:2]
+        checked = set()
+        for line in bottom.get_lines():
+            m = re.search(r"max (\d+\.\d{3}) mm", line.get_label())
+            if m is None:
+                continue
+            # the label rounds to 0.001 mm: half of that is the tolerance
+            assert float(m.group(1)) == pytest.approx(np.max(line.get_ydata()), abs=0.5e-3), line.get_label()
+            checked.add(line.get_label().split(" (")[0])
+        assert {f"{r} {f} loaded, off the axis" for r in ("1:1", "2:1") for f in ("hook_tcp", "upper_hook")} <= checked
+        assert {"1:1 hook_tcp compensated, simulated robot", "2:1 hook_tcp Eq. 44 line distance"} <= checked
+        # the drawn distances are the report's, which are the loaded points' distances from the holes' axis lines
+        for rep in reps:
+            for k, tr in enumerate(rep.tracks):
+                axis_line = Line3D(rep.path.targets[0, k], rep.path.bushing.direction, 0.0)
+                np.testing.assert_allclose(tr.deviation_from_target, axis_line.distance(tr.loaded), atol=1e-12)
+        commanded = [ln for ln in top.get_lines() if ln.get_label().startswith("commanded track")]
+        assert len(commanded) == 2
+        for line in commanded:  # mm
+            assert np.max(np.abs(line.get_ydata())) <= TOLERANCE * 1e3
+    finally:
+        plt.close(fig)

@@ -65,7 +65,8 @@ def test_bad_step(arm, fea_match):
         fea_sensitivity(arm, fea_match, step=0.5)
 
 
-def test_feafit_is_the_deprecated_name_of_feamatch():
-    from bushing_pin.load import FeaFit, FeaMatch
+def test_the_old_name_feafit_is_gone():
+    """0.1.0 is unreleased: no deprecated aliases (``FeaMatch`` is the FEA match, "fit" a least-squares fit)."""
+    import bushing_pin.load
 
-    assert FeaFit is FeaMatch
+    assert not hasattr(bushing_pin.load, "FeaFit") and hasattr(bushing_pin.load, "FeaMatch")

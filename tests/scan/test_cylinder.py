@@ -149,6 +149,9 @@ def test_outliers_are_rejected(paper_scan, bushing):
     assert abs(fit.radius - clean.radius) < 0.2 * clean.radius_se
     plain = fit_cylinder(dirty, directions=U, robust=False)
     assert abs(plain.radius - bushing.radius) > 10 * abs(fit.radius - bushing.radius)
+    # worse, but honest: its standard errors grow with the outliers, so its checks pass
+    assert fit.verdict.trusted and plain.verdict.trusted
+    assert abs(plain.radius - bushing.radius) < 4 * plain.radius_se
 
 
 def test_gross_outliers_in_a_bounding_box():

@@ -174,6 +174,48 @@ def test_static_page_title_state_clock_legend_and_bushing_in_every_state(
     page.close()
 
 
+def _scan_pixels(page) -> int:
+    """Pixels that change when the scan (cloud, fitted cylinder, axis) is hidden."""
+    full = _png(page)
+    _set_visible(page, "scan", False)
+    hidden = _png(page)
+    _set_visible(page, "scan", True)
+    return int((np.abs(full - hidden).max(axis=2) > 30).sum())
+
+
+def test_static_page_shows_the_scan_when_scanned_and_one_clock(browser, viz_arm, viz_scene, viz_run, tmp_path):
+    """Issue 19 item 7: the page drew the cloud and the fit from t = 0 (before the scan) and showed two clocks
+    (meshcat's animation time next to the plan's)."""
+    from bushing_pin.viz import static_page
+
+    path = tmp_path / "workflow.html"
+    path.write_text(static_page(viz_arm, viz_scene, viz_run), encoding="utf-8")
+    _, _, states, _ = viz_run.plan.timeline(dt=1.0)
+    page = browser.new_page(viewport=VIEWPORT)
+    page.goto(path.as_uri())
+    page.wait_for_function("typeof viewer !== 'undefined' && window.bushingPin !== undefined", timeout=20000)
+    page.wait_for_timeout(1500)
+    page.evaluate("viewer.animator.pause()")
+    counts = {}
+    stretching = [k for k, s in enumerate(states) if s == "stretching"]
+    after = states.index("disassembly") + 2
+    for name, k in (("before the scan", stretching[len(stretching) // 2]), ("after the scan", after)):
+        page.evaluate(f"viewer.animator.seek({(k + 0.25) / 30})")
+        page.wait_for_timeout(300)
+        counts[name] = _scan_pixels(page)
+    assert counts["before the scan"] == 0 and counts["after the scan"] > 500, counts
+    # one clock: the plan's; meshcat's animation time is a seek slider without a number
+    assert page.inner_text("#bp-clock").endswith("(plan time)")
+    label, number_shown, slider_shown = page.evaluate(
+        """() => { const li = viewer.animator.time_scrubber.__li;
+            return [li.querySelector(".property-name").textContent,
+                    li.querySelector("input[type=text]").offsetParent !== null,
+                    li.querySelector(".slider").offsetParent !== null]; }"""
+    )
+    assert (label, number_shown, slider_shown) == ("seek", False, True)
+    page.close()
+
+
 def test_live_server(browser, viz_arm, viz_scene, viz_run, shots):
     from bushing_pin.viz import MeshcatServer, show_run
     from bushing_pin.viz.player import connect

@@ -40,3 +40,83 @@ def test_simulate_with_the_calibrated_model_on_the_true_robot(tmp_path, capsys):
     assert main(["simulate", "--true-urdf", str(t), "--scene", str(scene), "--json"]) == 0
     nominal = json.loads(capsys.readouterr().out)
     assert min(nominal["landing_error_m"].values()) > 1e-3
+
+
+def _help_examples(command: str, after: str) -> list[str]:
+    """The shell lines of ``command --help``'s examples from the comment containing ``after``, joined."""
+    import argparse
+
+    from bushing_pin.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    block = sub.choices[command].epilog.split("examples:", 1)[1].split("\n\n", 1)[0]
+    block = block.split(after, 1)[1]
+    lines, buf = [], ""
+    for raw in block.splitlines():
+        line = raw.strip()
+        if line.endswith("\\"):
+            buf += line[:-1] + " "
+            continue
+        if not line.startswith("#") and (buf + line).strip():
+            lines.append(buf + line)
+        buf = ""
+    return lines
+
+
+@pytest.fixture(scope="module")
+def help_example(tmp_path_factory):
+    """The files of ``simulate --help``'s calibrated-model example, run as printed; its simulate's JSON."""
+    import contextlib
+    import io
+    import os
+    import shlex
+    import subprocess
+
+    folder = tmp_path_factory.mktemp("help_example")
+    lines = _help_examples("simulate", "the calibrated model on the true robot")
+    assert lines[-1].startswith("bushing-pin simulate --urdf calibrated.urdf --true-urdf true.urdf")
+    cwd = os.getcwd()
+    os.chdir(folder)
+    try:
+        for line in lines:
+            if not line.startswith("bushing-pin"):  # the printf of the tracker-frame scene
+                subprocess.run(["bash", "-c", line], check=True)
+                continue
+            out = io.StringIO()
+            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(io.StringIO()):
+                code = main(shlex.split(line)[1:])
+            assert code == 0, f"{line!r} exited {code}"
+    finally:
+        os.chdir(cwd)
+    return folder, json.loads(out.getvalue())
+
+
+@pytest.mark.slow
+def test_simulate_help_example_on_a_calibrated_model_runs_as_printed(help_example):
+    """Issue 19 item 7: the help's example was ``simulate --urdf calibrated.urdf --true-urdf true.urdf`` alone,
+    which fails ("no effective profile among 39") on the README's first calibration example (no reflector
+    on the scanner). Now it carries its campaign; both hooks land within the calibrated pipeline's bound above
+    (a few times the 0.03 mm Cramer-Rao floor of this campaign plus the scan's 0.1 mm: 0.3 mm)."""
+    _, out = help_example
+    assert out["plan"]["refused"] is None
+    assert max(out["landing_error_m"].values()) < 3e-4
+
+
+@pytest.mark.slow
+def test_budget_and_simulate_budget_take_a_calibrated_urdf(help_example, capsys):
+    """Issue 19 item 7: ``budget --urdf calibrated.urdf`` and ``simulate --urdf calibrated.urdf --budget`` ended in
+    ``ValueError: Several frames match ... measurement_frame`` (the calibrated URDF's root link and the simulated
+    commissioning's tracker frame had the same name)."""
+    folder, _ = help_example
+    cal, true, scene = (str(folder / n) for n in ("calibrated.urdf", "true.urdf", "tracker.yaml"))
+    capsys.readouterr()
+    assert main(["budget", "--urdf", cal, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["decision"] == "GO"
+    assert all(0 < v["hook_tcp"] < 1e-3 for k, v in out["budget"]["terms_m"].items() if k != "deflection")
+    argv = ["simulate", "--urdf", cal, "--true-urdf", true, "--scene", scene, "--budget", "--json"]
+    assert main(argv) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["decision"] == "GO" and set(out["p_hit"]) == {"hook_tcp", "upper_hook"}
+    assert max(out["landing_error_m"].values()) < 3e-4

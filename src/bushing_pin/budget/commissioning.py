@@ -11,7 +11,9 @@ runs what the software does:
 2. **geometric calibration** from a *position* campaign of ``hook_tcp``, ``upper_hook`` and
    ``lower_scanner`` (a reflector on each; the scanner's orientation stays unknown);
 3. **hand-eye**: the tracker measures the sphere's centre, the true robot scans it from the planned
-   stations, :func:`~bushing_pin.calibration.scanner.fit_scanner` places the scanner on the calibrated model;
+   stations, :func:`~bushing_pin.calibration.scanner.fit_scanner` places the scanner on the calibrated model,
+   the calibration's estimate of the scanner's origin a prior of the fit (as the demo pipeline's
+   ``step_scanner``: :func:`~bushing_pin.calibration.scanner_origin.from_calibration`);
 4. **bushing**: the tracker's measurement of the bushing (its hoisting holes) is the belief's scene; the true
    robot scans the true bushing at the model's commands, the fit aims both hooks
    (:func:`~bushing_pin.scan.localise`).
@@ -24,6 +26,8 @@ the campaign, the sphere's centre and the bushing's holes.
 from __future__ import annotations
 
 import dataclasses
+import functools
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -38,6 +42,7 @@ from bushing_pin.calibration.identify import CalibrationResult, identify
 from bushing_pin.calibration.params import ParameterLayout
 from bushing_pin.calibration.residuals import Noise
 from bushing_pin.calibration.scanner import ArtefactScan, HandEyeResult
+from bushing_pin.calibration.scanner_origin import OriginPrior, from_calibration
 from bushing_pin.calibration.scanner_stations import (
     DEFAULT_SPHERE,
     select_stations,
@@ -52,7 +57,15 @@ from bushing_pin.calibration.simulate import (
     true_robot,
 )
 from bushing_pin.errors import InvalidParameter
-from bushing_pin.load.fit import MATCH_GROUPS, PAPER_FEA, FeaMatch, fea_problem, match_to_fea, scaled_stiffness
+from bushing_pin.load.fit import (
+    MATCH_GROUPS,
+    PAPER_FEA,
+    FeaMatch,
+    FeaProblem,
+    fea_problem,
+    match_to_fea,
+    scaled_stiffness,
+)
 from bushing_pin.load.iso9283 import JointNoise, LoadSpread
 from bushing_pin.load.stiffness import StiffnessModel
 from bushing_pin.model import Manipulator
@@ -175,6 +188,11 @@ class Prepared:
         """The belief's deflection model (:attr:`fea`)."""
         return self.fea.model
 
+    @functools.cached_property
+    def fea_equations(self) -> FeaProblem:
+        """The FEA match's equations on the nominal geometry, built once: a world only changes their goal."""
+        return fea_problem(self.nominal, self.fea.nominal, fea_targets(np.zeros(4)), self.fea.q)
+
 
 def prepare(
     nominal: Manipulator,
@@ -194,8 +212,17 @@ def prepare(
 
 
 def tracker_model(chain: Chain, layout: ParameterLayout, x: np.ndarray, source: str) -> Manipulator:
-    """The chain's model with parameters ``x`` as a :class:`Manipulator` whose world is the tracker frame W."""
+    """The chain's model with parameters ``x`` as a :class:`Manipulator` whose world is the tracker frame W.
+
+    A chain built on a calibrated URDF already has a ``measurement_frame`` (its root link, the tracker of
+    *its* campaign): that frame is renamed ``measurement_frame_nominal``, so that the name means this
+    commissioning's tracker only.
+    """
     model, base = perturbed_model(chain, layout, x)
+    for k, frame in enumerate(model.frames):
+        if frame.name == TRACKER_FRAME:
+            frame.name = f"{TRACKER_FRAME}_nominal"
+            model.frames[k] = frame
     model.addFrame(pin.Frame(TRACKER_FRAME, 0, 0, base.inverse(), pin.FrameType.OP_FRAME))
     return Manipulator(model, source).rooted_at(TRACKER_FRAME)
 
@@ -266,13 +293,26 @@ def true_stiffness(prepared: Prepared, error: np.ndarray) -> StiffnessModel:
     figures within 0.1 % of the drawn ones): the world has *a* stiffness, whatever the FEA says.
     """
     fea = prepared.fea
-    problem = fea_problem(prepared.nominal, fea.nominal, fea_targets(error), fea.q)
+    targets = fea_targets(error)  # the equations are the nominal geometry's (built once); only the goal moves
+    problem = dataclasses.replace(prepared.fea_equations, goal=np.array([v for r in targets for v in targets[r]]))
 
     def residual(s: np.ndarray) -> np.ndarray:
         return problem.figures(s) / problem.goal - 1.0
 
     res = least_squares(residual, prepared.fea_start, method="trf", xtol=1e-14, ftol=1e-14)
     return scaled_stiffness(fea.nominal, np.exp(res.x))
+
+
+def _origin_prior(
+    chain: Chain, result: CalibrationResult, calibrated: Manipulator
+) -> Callable[[np.ndarray], OriginPrior] | None:
+    """The calibration's estimate of the scanner's origin as the hand-eye's prior, as the demo pipeline fuses it.
+
+    ``None`` when the campaign did not measure a reflector on the scanner (then there is no origin to fuse).
+    """
+    if SCANNER not in chain.marker_names:
+        return None
+    return lambda Q: from_calibration(chain, result, calibrated, Q, SCANNER)
 
 
 def commission(prepared: Prepared, seed: int) -> tuple[Commissioning, Truth]:
@@ -303,6 +343,7 @@ def commission(prepared: Prepared, seed: int) -> tuple[Commissioning, Truth]:
         settings=settings.profiler,
         scanner=SCANNER,
         stations=(prepared.Q_artefact, prepared.station),
+        origin=_origin_prior(chain, result, calibrated),
     )
     model = he.model
     # 3. the holes as the tracker measured them; the true robot scans the true bushing

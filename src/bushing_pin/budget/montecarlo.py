@@ -14,22 +14,25 @@ commissionings, rather than one commissioning's): the share
 of trials inside each hook's predicted 95 % region (95 +- 1 % at 10,000 trials) and the standard deviations
 along the principal axes of the predicted covariance (within 10 %).
 
-Parallel: :class:`concurrent.futures.ProcessPoolExecutor` (standard library, no dependency), ``spawn``
-context, one worker per core, chunks of trials per task. Processes, not threads: a trial is mostly Python
-driving small NumPy and Pinocchio calls, which hold the GIL. joblib would do the same with loky processes
-and adds nothing here that this needs. Every worker compiles the settings once (:func:`prepare`) (its initializer) and
-keeps BLAS on one thread (the arrays are small; threads only contend on a 2-core machine). The workers die
-with the process that started them, even when it is killed outright (:func:`bushing_pin.processes.process_pool`).
+Parallel (:mod:`.parallel`): by default a :class:`concurrent.futures.ProcessPoolExecutor` (standard library),
+``spawn`` context, one worker per core, chunks of trials per task; ``executor=`` a :class:`dask.distributed.Client`
+sends the same tasks to a cluster. Processes, not threads: a trial is mostly Python driving small NumPy and
+Pinocchio calls, which hold the GIL. Every worker compiles the settings once (:func:`prepare`, kept by
+:func:`~bushing_pin.budget.parallel.cached`) and keeps BLAS on one thread (the arrays are small; threads only
+contend on a 2-core machine). The local workers die with the process that started them, even when it is killed
+outright (:func:`bushing_pin.processes.process_pool`). The results are sorted by seed: a cluster run gives
+exactly the numbers of a local run with the same seeds.
 """
 
 from __future__ import annotations
 
 import os
+import pickle
 import time
 from collections.abc import Callable
-from concurrent.futures import as_completed
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -40,11 +43,11 @@ from bushing_pin.budget.commissioning import (
     prepare,
 )
 from bushing_pin.budget.execution import HOOKS, execute
+from bushing_pin.budget.parallel import cached, run_tasks
 from bushing_pin.budget.report import Budget, mahalanobis2
 from bushing_pin.budget.sensitivity import stations_of
 from bushing_pin.calibration._blas import single_blas_thread
 from bushing_pin.errors import BushingPinError, InvalidParameter
-from bushing_pin.processes import process_pool
 
 
 def trial(prepared: Prepared, seed: int) -> np.ndarray:
@@ -64,21 +67,23 @@ def _trial(prepared: Prepared, seed: int) -> np.ndarray:
     return execute(truth.robot, truth.stiffness, truth.scene.bushing, stations, eps, mass, share)
 
 
-_WORKER: dict[str, Prepared] = {}
-
-
-def _init(urdf: str | None, scene: str | None, settings: CommissioningSettings) -> None:
+def prepared_of(urdf: str | None, scene: Any, settings: CommissioningSettings) -> Prepared:
+    """The settings compiled on the nominal robot of ``urdf`` (path or None) and ``scene`` (path, Scene or None)."""
     from bushing_pin.model import Manipulator
-    from bushing_pin.scene import load_scene
+    from bushing_pin.scene import Scene, load_scene
 
-    _WORKER["prepared"] = prepare(Manipulator.from_urdf(urdf), settings, load_scene(scene))
+    return prepare(Manipulator.from_urdf(urdf), settings, scene if isinstance(scene, Scene) else load_scene(scene))
 
 
-def _run(seeds: list[int]) -> list[tuple[int, np.ndarray | None, str]]:
+def run_seeds(
+    world: tuple[str | None, Any, CommissioningSettings], seeds: list[int]
+) -> list[tuple[int, np.ndarray | None, str]]:
+    """One task: the trials of ``seeds`` on ``world`` = ``(urdf, scene, settings)`` (compiled once per worker)."""
+    prepared = cached(("prepared", pickle.dumps(world)), lambda: prepared_of(*world))
     out: list[tuple[int, np.ndarray | None, str]] = []
     for s in seeds:
         try:
-            out.append((s, trial(_WORKER["prepared"], s), ""))
+            out.append((s, trial(prepared, s), ""))
         except BushingPinError as exc:  # a world the commissioning cannot handle is counted, not hidden
             out.append((s, None, f"{type(exc).__name__}: {exc}"))
     return out
@@ -113,8 +118,9 @@ def monte_carlo(
     first_seed: int = 1000,
     chunk: int = 10,
     progress: Callable[[int], None] | None = None,
+    executor: Any = None,
 ) -> MonteCarloRun:
-    """Run ``n`` end-to-end trials (seeds ``first_seed ..``) over ``workers`` processes.
+    """Run ``n`` end-to-end trials (seeds ``first_seed ..``) over ``workers`` processes or a Dask cluster.
 
     Args:
         n: trials (>= 1).
@@ -125,6 +131,9 @@ def monte_carlo(
         first_seed: the seed of the first trial; trial ``i`` draws its world from ``first_seed + i``.
         chunk: trials per task sent to a worker (amortises the inter-process traffic).
         progress: called with the number of trials just finished (e.g. a progress bar's ``update``).
+        executor: a :class:`dask.distributed.Client` (or a :class:`concurrent.futures.Executor`) to run the
+            tasks on instead of local processes (:mod:`.parallel`); ``workers`` is then ignored. The URDF
+            path must exist on its workers too (the default one always does).
 
     Raises:
         InvalidParameter: ``n``, ``workers`` or ``chunk`` below 1.
@@ -139,26 +148,22 @@ def monte_carlo(
     workers = max(1, int(workers or os.cpu_count() or 1))
     seeds = list(range(first_seed, first_seed + int(n)))
     chunks = [seeds[i : i + chunk] for i in range(0, len(seeds), chunk)]
-    args = (
-        None if urdf is None else str(Path(urdf)),
-        None if scene is None else str(Path(scene)),
-        settings,
-    )
+    from bushing_pin.scene import load_scene
+
+    # the scene travels read (a remote worker need not see the file); the URDF by path (meshes beside it)
+    world = (None if urdf is None else str(Path(urdf)), None if scene is None else load_scene(scene), settings)
     done = progress or (lambda k: None)
-    results: list[tuple[int, np.ndarray | None, str]] = []
     t0 = time.perf_counter()
-    if workers == 1:
-        _init(*args)
-        for ch in chunks:
-            results += _run(ch)
-            done(len(ch))
-    else:
-        with process_pool(workers, _init, args) as ex:  # its workers die with this process, even on SIGKILL
-            for fut in as_completed([ex.submit(_run, ch) for ch in chunks]):
-                part = fut.result()
-                results += part
-                done(len(part))
-    results.sort(key=lambda r: r[0])
+    parts = run_tasks(
+        run_seeds,
+        [(world, ch) for ch in chunks],
+        workers=workers,
+        executor=executor,
+        done=lambda i, part: done(len(part)),
+    )
+    results = sorted((r for part in parts for r in part), key=lambda r: r[0])
+    if executor is not None:
+        workers = _executor_workers(executor, workers)
     ok = [r for r in results if r[1] is not None]
     return MonteCarloRun(
         np.array([r[0] for r in ok], dtype=int),
@@ -167,6 +172,17 @@ def monte_carlo(
         time.perf_counter() - t0,
         workers,
     )
+
+
+def _executor_workers(executor: Any, default: int) -> int:
+    """The number of workers of a Dask client (threads over every worker), else ``default``."""
+    info = getattr(executor, "scheduler_info", None)
+    if info is None:
+        return default
+    try:
+        return max(1, sum(int(w.get("nthreads", 1)) for w in info()["workers"].values()))
+    except (KeyError, TypeError, AttributeError, OSError):  # a client that cannot say: what was asked for
+        return default
 
 
 @dataclass(frozen=True)

@@ -183,6 +183,16 @@ class Budget:
 
     def png(self) -> bytes:
         """Bar chart: each term's RMS 3-D error per hook at the hook-up and the extracted end (PNG bytes)."""
+        import matplotlib.pyplot as plt
+
+        fig = self.figure()
+        try:
+            return png_bytes(fig)
+        finally:
+            plt.close(fig)
+
+    def figure(self):
+        """The figure of :meth:`png` (matplotlib, Agg): the bars and the hole clearance as a dashed line (mm)."""
         import matplotlib
 
         matplotlib.use("Agg")
@@ -202,6 +212,9 @@ class Budget:
                 rotation=30,
                 ha="right",
             )
+            ax.axhline(
+                self.clearance * 1e3, color="k", ls="--", lw=1, label=f"hole clearance {self.clearance * 1e3:.2f} mm"
+            )
             ax.set_title(f"{st.name}{' (loaded)' if st.loaded else ''}")
             ax.grid(axis="y", alpha=0.3)
         axes[0].set_ylabel("RMS 3-D error (mm)")
@@ -213,10 +226,7 @@ class Budget:
             fontsize=9,
         )
         fig.tight_layout()
-        try:
-            return png_bytes(fig)
-        finally:
-            plt.close(fig)
+        return fig
 
 
 def _percent(p: float, draws: int, equals: str = "") -> str:

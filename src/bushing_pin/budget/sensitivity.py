@@ -34,8 +34,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
+import pinocchio as pin
 
-from bushing_pin.budget.commissioning import SCANNER, Commissioning
+from bushing_pin.budget.commissioning import SCANNER, Commissioning, CommissioningSettings
 from bushing_pin.budget.execution import HOOKS, Stations, commanded, payload, sag
 from bushing_pin.calibration._blas import single_blas_thread
 from bushing_pin.calibration.artefact import ArtefactPrior
@@ -112,9 +113,14 @@ class Source:
 
 
 def scanner_twists(c: Commissioning, Q: np.ndarray) -> np.ndarray:
-    """``(N, 6, n_base)``: the calibration's effect on the scanner's placement (local twist, scanner axes)."""
+    """``(N, 6, n_base)``: the calibration's effect on the scanner's placement (local twist, scanner axes).
+
+    Zero when the campaign did not measure the scanner (its placement then carries no calibrated part).
+    """
     res, chain = c.calibration, c.prepared.chain
     base = res.base_indices
+    if SCANNER not in chain.marker_names:
+        return np.zeros((len(Q), 6, len(base)))
     pred = chain.predict(res.x, Q, res.layout)
     m = chain.marker_index(SCANNER)
     R = np.array([c.model.frame_placement(q, SCANNER).rotation for q in Q])
@@ -124,11 +130,15 @@ def scanner_twists(c: Commissioning, Q: np.ndarray) -> np.ndarray:
 
 
 def hook_jacobian(c: Commissioning, Q: np.ndarray) -> np.ndarray:
-    """``(N, 6, n_base)``: the calibrated model's error at both hooks per unit base parameter (m)."""
+    """``(N, 6, n_base)``: the calibrated model's error at both hooks per unit base parameter (m).
+
+    Zero for a hook the campaign did not measure (its frame's error is then a source of its own).
+    """
     res, chain = c.calibration, c.prepared.chain
     pred = chain.predict(res.x, Q, res.layout)
     J = pred.J_point[..., res.base_indices]
-    return np.concatenate([J[:, chain.marker_index(h)] for h in HOOKS], axis=1)
+    zero = np.zeros((len(Q), 3, len(res.base_indices)))
+    return np.concatenate([J[:, chain.marker_index(h)] if h in chain.marker_names else zero for h in HOOKS], axis=1)
 
 
 @dataclass(frozen=True)
@@ -141,7 +151,12 @@ class HandEyeResponse:
 
 
 def hand_eye_response(c: Commissioning) -> HandEyeResponse:
-    """How the hand-eye estimate moves with the calibration's errors, and its two covariances (module docstring)."""
+    """How the hand-eye estimate moves with the calibration's errors, and its two covariances (module docstring).
+
+    The fit's normal matrix holds the ranges, the tracker's sphere and, when the fit had one, the origin's prior
+    (:mod:`~bushing_pin.calibration.scanner_origin`: the calibrated model's scanner origin, so it pulls the
+    translation towards ``A_x = 0``: the placement's error is then the calibration's, term a).
+    """
     he, scan = c.hand_eye, c.artefact_scan
     rows = he.kept
     prior = ArtefactPrior(he.artefact, c.prior.covariance)
@@ -152,7 +167,16 @@ def hand_eye_response(c: Commissioning) -> HandEyeResponse:
     J = J * free
     P = np.zeros((9, 9))
     P[6:, 6:] = np.linalg.inv(c.prior.covariance)
-    H = J.T @ J + P + np.diag(~free * 1.0)
+    # the calibration's estimate of the scanner's origin, a prior of the fit: its information, not a source of
+    # its own (its error is the calibration's at the scanner, ``S_k dx``, already in term a)
+    Po = np.zeros((9, 9))
+    if he.origin_prior is not None:  # its rows at the solution, per local twist on the placement found: L^-1 R(psi)
+        R = np.array(pin.exp6(pin.Motion(he.psi)).homogeneous)[:3, :3]
+        Jo = np.zeros((3, 9))
+        Jo[:, :3] = np.linalg.solve(np.linalg.cholesky(he.origin_prior.covariance), R)
+        Jo = Jo * free
+        Po = Jo.T @ Jo
+    H = J.T @ J + P + Po + np.diag(~free * 1.0)
     Hinv = np.linalg.inv(H) * np.outer(free, free)
     S = scanner_twists(c, scan.Q)[scan.profile[rows]]
     GS = np.einsum("kc,kcb->kb", J[:, :6], S)
@@ -308,6 +332,37 @@ def sources(c: Commissioning, stations: Stations | None = None) -> tuple[list[So
         return _sources(c, stations)
 
 
+def execution_sources(c: Commissioning, at: Stations, settings: CommissioningSettings) -> list[Source]:
+    """The error sources of the execution at ``at``: the joints (ISO 9283), the payload, the FEA's figures.
+
+    Shared by the simulated commissioning's budget and the budget of a measured one.
+    """
+    dr = deflection_response(c, at)
+    Jq = np.array([np.vstack([c.model.frame_jacobian(q, h, "local_world_aligned")[:3] for h in HOOKS]) for q in at.q])
+    noise = settings.joint_noise
+    return [
+        Source(
+            "repeatability",
+            "joints at the execution (ISO 9283 sources)",
+            Jq,
+            joint_noise_covariance(noise),
+            lambda rng, n: noise.sample(rng, n),
+        ),
+        Source(
+            "repeatability",
+            "payload mass and split",
+            dr.L,
+            np.diag([settings.load_spread.mass_rel**2, settings.load_spread.share_std**2]),
+        ),
+        Source(
+            "deflection",
+            f"the FEA's four figures through the stiffness match (condition number {dr.condition_number:.0f})",
+            dr.D,
+            np.eye(4) * settings.fea_uncertainty**2,
+        ),
+    ]
+
+
 def _sources(c: Commissioning, stations: Stations | None) -> tuple[list[Source], Stations]:
     settings = c.prepared.settings
     stations = stations or stations_of(c)
@@ -315,11 +370,6 @@ def _sources(c: Commissioning, stations: Stations | None) -> tuple[list[Source],
     fr = fit_response(c, he.A_x)
     Tf, TP = target_jacobians(c, stations.shift)
     G = hook_jacobian(c, stations.q)
-    dr = deflection_response(c, stations)
-    Jq = np.array(
-        [np.vstack([c.model.frame_jacobian(q, h, "local_world_aligned")[:3] for h in HOOKS]) for q in stations.q]
-    )
-    noise = settings.joint_noise
     out = [
         Source(
             "calibration",
@@ -351,24 +401,5 @@ def _sources(c: Commissioning, stations: Stations | None) -> tuple[list[Source],
             TP,
             np.eye(3) * settings.tracker_sigma**2,
         ),
-        Source(
-            "repeatability",
-            "joints at the execution (ISO 9283 sources)",
-            Jq,
-            joint_noise_covariance(noise),
-            lambda rng, n: noise.sample(rng, n),
-        ),
-        Source(
-            "repeatability",
-            "payload mass and split",
-            dr.L,
-            np.diag([settings.load_spread.mass_rel**2, settings.load_spread.share_std**2]),
-        ),
-        Source(
-            "deflection",
-            f"the FEA's four figures through the stiffness match (condition number {dr.condition_number:.0f})",
-            dr.D,
-            np.eye(4) * settings.fea_uncertainty**2,
-        ),
     ]
-    return out, stations
+    return out + execution_sources(c, stations, settings), stations

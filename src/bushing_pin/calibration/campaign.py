@@ -1,7 +1,7 @@
 """A measurement campaign: configurations and what the instrument measured.
 
-Three measurement types (issue 4, item 3), each of any number of markers
-(:mod:`~bushing_pin.calibration.markers`; issue 10 item 3, issue 11 item 2):
+Three measurement types, each of any number of markers
+(:mod:`~bushing_pin.calibration.markers`):
 
 * ``position``: marker points in the measurement frame W (laser tracker, motion capture),
   ``points`` (K, 3) m;

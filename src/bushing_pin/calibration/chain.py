@@ -1,7 +1,5 @@
 """The perturbed kinematic tree of the measured markers: batched FK and the analytic identification Jacobian.
 
-Issue 4, item 4; several markers: issue 10 item 3, issue 11 items 1-2.
-
 The chain is every joint that supports at least one measured marker (the
 union of their supports: for ``hook_tcp`` and ``upper_hook`` the seven joints,
 ``upper_hook`` riding on the first six). Joints outside it (wheels, a head,

@@ -1,4 +1,4 @@
-"""Campaign CSV files (issue 4 item 3; several markers, real exports: issue 10 item 3, issue 11 item 2).
+"""Campaign CSV files.
 
 Format: UTF-8 (a byte-order mark is accepted), comma separated, ``#`` starts a
 comment line, one header line, then data rows. Columns, in any order:
@@ -25,7 +25,10 @@ comment line, one header line, then data rows. Columns, in any order:
 * ``pose`` (configuration index) and ``time`` (s) columns are allowed and kept (see :mod:`.join`).
 * **configurations only** (joint columns alone): a pose list for ``simulate --configurations``.
 
-Quaternions are unit, scalar last (Hamilton, as Pinocchio/ROS); roll-pitch-yaw in rad,
+A controller's export (revolute joints in degrees, other joint names, a J3 relative to J2, positional
+``q1..q4`` quaternion columns scalar first) is read with an
+:class:`~bushing_pin.calibration.exports.ExportConvention` (``--angles``, ``--joint-map``, ``--coupled``,
+``--quaternion``). Quaternions are unit, scalar last (Hamilton, as Pinocchio/ROS); roll-pitch-yaw in rad,
 ``R = Rz(yaw) Ry(pitch) Rx(roll)``. Positions and distances are in metres, or in the ``units`` given
 (``mm`` for tracker exports). Malformed files raise :class:`~bushing_pin.errors.MalformedFile`
 naming the file, the line and the reason, before any linear algebra: a cell that is not a number,
@@ -62,6 +65,7 @@ from bushing_pin.calibration.csvtable import (
     parse_table,
     read_text,
 )
+from bushing_pin.calibration.exports import ExportConvention
 from bushing_pin.errors import BushingPinError, InvalidParameter, MalformedFile, excerpt
 from bushing_pin.io import atomic_write_text
 
@@ -182,6 +186,7 @@ def parse_campaign(
     units: str = "m",
     fixed: dict[str, float] | None = None,
     require_joints: bool = True,
+    convention: ExportConvention | None = None,
 ) -> ParsedCampaign:
     """Parse campaign CSV text for the markers and model of ``chain`` (layouts in the module docstring).
 
@@ -193,6 +198,8 @@ def parse_campaign(
         fixed: ``{joint: value}`` (m, rad) for joints without a column (``--fixed-joints``).
         require_joints: a file without the joints the markers depend on is refused (``False`` for a
             tracker export whose configurations come from a joint log, :mod:`.join`).
+        convention: the controller's and the tracker's conventions (degrees, joint names, coupled
+            joints, quaternion order: :mod:`.exports`); default: the URDF's (rad, its names, xyzw).
 
     Returns:
         A :class:`ParsedCampaign` with the :class:`Campaign` (or the configurations of a
@@ -200,24 +207,26 @@ def parse_campaign(
 
     Raises:
         MalformedFile: with ``source``, the line number and the reason.
-        InvalidParameter: bad ``units`` or ``fixed``.
+        InvalidParameter: bad ``units``, ``fixed`` or ``convention`` (a name that is not a joint of the model).
     """
     if units not in UNITS:
         raise InvalidParameter(f"units must be one of {', '.join(UNITS)}, got {units!r}")
     scale = UNITS[units]
     jc = JointColumns.of(chain.model)
     hold = hold_configuration(jc, fixed)
-    table = parse_table(text, source)
+    convention = convention or ExportConvention()
+    convention.check(jc)
+    table, plan = convention.plan(parse_table(text, source), jc)
     header = list(table.header)
     joint_cols = [h for h in header if h in jc.names]
-    missing = [n for n in chain.names if n not in joint_cols and n not in (fixed or {})]
+    missing = [n for n in chain.names if n not in plan.provided and n not in (fixed or {})]
     if missing and require_joints:
         raise table.error(
             table.header_line,
             f"missing joint column(s) {missing}: the measured markers ({', '.join(chain.marker_names)}) depend on "
             "them; add the columns or hold them (fixed joints)",
         )
-    held = tuple(n for n in jc.names if n not in joint_cols)
+    held = tuple(n for n in jc.names if n not in plan.provided)
     rest = [h for h in header if h not in joint_cols and h not in META_COLUMNS and h != "marker"]
     markers = chain.marker_names
     pose_col, time_col, long = "pose" in header, "time" in header, "marker" in header
@@ -225,7 +234,9 @@ def parse_campaign(
         extra = sorted(set(rest) - set(DISTANCE_COLUMNS))
         if extra:
             raise table.error(table.header_line, f"unknown column(s) {excerpt(extra, 120)} in a distance file")
-        return ParsedCampaign(parse_distances(table, chain, joint_cols, jc, hold, scale, long), None, held_joints=held)
+        return ParsedCampaign(
+            parse_distances(table, chain, joint_cols, jc, hold, scale, long, plan), None, held_joints=held
+        )
     if not rest:
         if long:
             raise table.error(table.header_line, "a marker column but no x,y,z columns")
@@ -233,7 +244,7 @@ def parse_campaign(
         ids: list[str] = []
         for ln, line in table.rows:
             cells = dict(zip(header, line))
-            Q.append(jc.configuration(joint_values(table, ln, cells, joint_cols, jc), hold))
+            Q.append(jc.configuration(joint_values(table, ln, cells, joint_cols, jc, plan), hold))
             ids.append(cells["pose"] if pose_col else str(len(ids)))
             times.append(number(table, ln, "time", cells["time"]) if time_col else np.nan)
         if not Q:
@@ -242,16 +253,16 @@ def parse_campaign(
             None, np.array(Q), held_joints=held, pose_ids=tuple(ids), times=np.array(times) if time_col else None
         )
     if long:
-        kind, groups, ignored = marker_layout(table, rest, ("marker",))
+        kind, groups, ignored = marker_layout(table, rest, ("marker",), convention.quaternion_aliases)
         groups = {"*": groups["marker"]}
     else:
-        kind, groups, ignored = marker_layout(table, rest, markers)
+        kind, groups, ignored = marker_layout(table, rest, markers, convention.quaternion_aliases)
     Q, config, marker, data, ids, times = [], [], [], [], [], []
     lines: list[int] = []
     key_of: dict[object, int] = {}
     for lineno, row in table.rows:
         cells = dict(zip(header, row))
-        values = joint_values(table, lineno, cells, joint_cols, jc)
+        values = joint_values(table, lineno, cells, joint_cols, jc, plan)
         if long:
             name = cells["marker"]
             if name not in markers:
@@ -314,9 +325,10 @@ def read_campaign(
     *,
     units: str = "m",
     fixed: dict[str, float] | None = None,
+    convention: ExportConvention | None = None,
 ) -> ParsedCampaign:
     """Read a campaign (or configuration-only) CSV file; see :func:`parse_campaign`."""
-    return parse_campaign(read_text(path), chain, str(path), units=units, fixed=fixed)
+    return parse_campaign(read_text(path), chain, str(path), units=units, fixed=fixed, convention=convention)
 
 
 def read_measured_campaign(
@@ -325,6 +337,7 @@ def read_measured_campaign(
     *,
     units: str = "m",
     fixed: dict[str, float] | None = None,
+    convention: ExportConvention | None = None,
 ) -> Campaign:
     """Read a campaign CSV that must hold measurements (not only configurations)."""
-    return read_campaign(path, chain, units=units, fixed=fixed).measured(path)
+    return read_campaign(path, chain, units=units, fixed=fixed, convention=convention).measured(path)

@@ -10,6 +10,7 @@ import pinocchio as pin
 from bushing_pin.calibration.campaign import Campaign
 from bushing_pin.calibration.chain import Chain
 from bushing_pin.calibration.csvtable import MAX_CAMPAIGN_ROWS, JointColumns, Table, number
+from bushing_pin.calibration.exports import JointPlan
 from bushing_pin.errors import MalformedFile, excerpt
 
 POSITION_COLUMNS = ("x", "y", "z")
@@ -25,14 +26,27 @@ RPY_ALIASES = {"phix": "roll", "phiy": "pitch", "phiz": "yaw"}
 _SUFFIX = re.compile(r"^(x|y|z|qx|qy|qz|qw|roll|pitch|yaw|phix|phiy|phiz)(\d+)$")
 
 
-def _canon(q: str) -> str:
-    return RPY_ALIASES.get(q, q)
+def marker_layout(
+    table: Table, names: list[str], markers: tuple[str, ...], aliases: dict[str, str] | None = None
+) -> tuple[str, dict, list[str]]:
+    """``(kind, {marker: {quantity: column}}, ignored columns)`` of the measurement columns ``names``.
 
-
-def marker_layout(table: Table, names: list[str], markers: tuple[str, ...]) -> tuple[str, dict, list[str]]:
-    """``(kind, {marker: {quantity: column}}, ignored columns)`` of the measurement columns ``names``."""
+    ``aliases`` names more quantity columns (``{"q1": "qx", ...}``: the positional quaternion of
+    :mod:`.exports`); two columns of one marker for the same quantity are refused.
+    """
     head = table.header_line
     allq = set(POSE_COLUMNS) | set(RPY_COLUMNS)
+    alias = {**RPY_ALIASES, **(aliases or {})}
+
+    def canon(q: str) -> str:
+        return alias.get(q, q)
+
+    def put(group: dict[str, str], q: str, column: str) -> None:
+        if canon(q) in group:
+            raise table.error(
+                head, f"columns {excerpt(group[canon(q)])} and {excerpt(column)} both give {canon(q)}: keep one"
+            )
+        group[canon(q)] = column
 
     def kind_of(qs: set[str], who: str) -> str:
         if qs == set(POSITION_COLUMNS):
@@ -45,7 +59,7 @@ def marker_layout(table: Table, names: list[str], markers: tuple[str, ...]) -> t
             f"{excerpt(sorted(qs), 120)}",
         )
 
-    allq = allq | set(RPY_ALIASES)
+    allq = allq | set(alias)
     plain = [n for n in names if n in allq]
     numbered = {n: hit.groups() for n in names if (hit := _SUFFIX.match(n))}  # column -> (quantity, marker number)
     named = [n for n in names if "." in n and n.rsplit(".", 1)[1] in allq]
@@ -59,7 +73,10 @@ def marker_layout(table: Table, names: list[str], markers: tuple[str, ...]) -> t
     if plain:
         if len(markers) != 1:
             raise table.error(head, f"one marker's columns x,y,z..., but {len(markers)} markers are measured")
-        return kind_of({_canon(q) for q in plain}, "marker columns"), {markers[0]: {_canon(q): q for q in plain}}, []
+        one: dict[str, str] = {}
+        for q in plain:
+            put(one, q, q)
+        return kind_of(set(one), "marker columns"), {markers[0]: one}, []
     groups: dict[str, dict[str, str]] = {}
     ignored = []
     if numbered:
@@ -67,7 +84,7 @@ def marker_layout(table: Table, names: list[str], markers: tuple[str, ...]) -> t
             if not 1 <= int(k) <= len(markers):
                 ignored.append(n)
                 continue
-            groups.setdefault(markers[int(k) - 1], {})[_canon(q)] = n
+            put(groups.setdefault(markers[int(k) - 1], {}), q, n)
     else:
         for n in named:
             m, q = n.rsplit(".", 1)
@@ -75,7 +92,7 @@ def marker_layout(table: Table, names: list[str], markers: tuple[str, ...]) -> t
                 raise table.error(
                     head, f"column {excerpt(n)}: {excerpt(m)} is not a measured marker ({', '.join(markers)})"
                 )
-            groups.setdefault(m, {})[_canon(q)] = n
+            put(groups.setdefault(m, {}), q, n)
     missing = [m for m in markers if m not in groups]
     if missing:
         raise table.error(head, f"no columns for marker(s) {missing}")
@@ -86,16 +103,27 @@ def marker_layout(table: Table, names: list[str], markers: tuple[str, ...]) -> t
 
 
 def joint_values(
-    table: Table, lineno: int, cells: dict[str, str], joint_cols: list[str], jc: JointColumns
+    table: Table,
+    lineno: int,
+    cells: dict[str, str],
+    joint_cols: list[str],
+    jc: JointColumns,
+    plan: JointPlan | None = None,
 ) -> dict[str, float]:
     """The joint values of one row, ``{joint name: value}`` (m, rad).
+
+    ``plan`` (:meth:`.exports.ExportConvention.plan`) converts the file's values (degrees, couplings)
+    first; the limits are checked on the URDF's values.
 
     Raises:
         MalformedFile: a value outside its joint's limits by more than :data:`LIMIT_MARGIN` of the range.
     """
+    raw = {
+        name: number(table, lineno, plan.source.get(name, name) if plan else name, cells[name]) for name in joint_cols
+    }
+    values = plan.convert(raw) if plan is not None else raw
     out = {}
-    for name in joint_cols:
-        v = number(table, lineno, name, cells[name])
+    for name, v in values.items():
         k = jc.names.index(name)
         lo, hi = jc.lower[k], jc.upper[k]
         if np.isfinite(lo) and np.isfinite(hi) and hi > lo:
@@ -103,8 +131,9 @@ def joint_values(
             if not lo - margin <= v <= hi + margin:
                 raise table.error(
                     lineno,
-                    f"joint {name} = {v:.6g} is outside its limits [{lo:.6g}, {hi:.6g}] by more than "
-                    f"{LIMIT_MARGIN:.0%} of the range (m or rad; degrees given as radians?)",
+                    f"joint {name}{plan.origin(name) if plan else ''} = {v:.6g} is outside its limits "
+                    f"[{lo:.6g}, {hi:.6g}] by more than {LIMIT_MARGIN:.0%} of the range (m or rad; "
+                    f"{plan.hint if plan else 'degrees given as radians? --angles deg'})",
                 )
         out[name] = v
     return out
@@ -141,6 +170,7 @@ def parse_distances(
     hold: np.ndarray,
     scale: float,
     long: bool,
+    plan: JointPlan | None = None,
 ) -> Campaign:
     """The distance campaign of a table with i,j,distance columns."""
     markers = chain.marker_names
@@ -156,7 +186,7 @@ def parse_distances(
         elif configs_ended:
             raise table.error(lineno, "a configuration after rows without one")
         else:
-            Q.append(jc.configuration(joint_values(table, lineno, cells, joint_cols, jc), hold))
+            Q.append(jc.configuration(joint_values(table, lineno, cells, joint_cols, jc, plan), hold))
         pair_cells = [cells[n] for n in DISTANCE_COLUMNS] + ([cells["marker"]] if long else [])
         if all(c == "" for c in pair_cells):
             pairs_ended = True

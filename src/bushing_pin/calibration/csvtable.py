@@ -1,4 +1,4 @@
-"""CSV cells and joint columns: the strict layer under the campaign files (issue 11 item 2, issue 16).
+"""CSV cells and joint columns: the strict layer under the campaign files.
 
 * :func:`read_text`: UTF-8 (a byte-order mark accepted), at most :data:`MAX_CAMPAIGN_BYTES` (the size is
   checked before anything is read); a missing file, a folder or binary data is a
@@ -48,11 +48,12 @@ class JointColumns:
     lower: tuple[float, ...]
     upper: tuple[float, ...]
     neutral: np.ndarray = field(repr=False)
+    angular: tuple[bool, ...] = ()  #: per joint: revolute or continuous (rad), else prismatic (m)
 
     @classmethod
     def of(cls, model: pin.Model) -> JointColumns:
         """The columns of a Pinocchio model."""
-        names, idx, cont, lo, hi = [], [], [], [], []
+        names, idx, cont, lo, hi, ang = [], [], [], [], [], []
         for j in range(1, model.njoints):
             joint = model.joints[j]
             if joint.nv != 1 or joint.nq not in (1, 2):
@@ -60,10 +61,13 @@ class JointColumns:
             names.append(model.names[j])
             idx.append(int(joint.idx_q))
             cont.append(joint.nq == 2)
+            ang.append(not joint.shortname().startswith("JointModelP"))
             a, b = (float(model.lowerPositionLimit[joint.idx_q]), float(model.upperPositionLimit[joint.idx_q]))
             lo.append(a if joint.nq == 1 else -np.inf)
             hi.append(b if joint.nq == 1 else np.inf)
-        return cls(tuple(names), tuple(idx), tuple(cont), tuple(lo), tuple(hi), np.array(pin.neutral(model)))
+        return cls(
+            tuple(names), tuple(idx), tuple(cont), tuple(lo), tuple(hi), np.array(pin.neutral(model)), tuple(ang)
+        )
 
     def values(self, q: np.ndarray) -> np.ndarray:
         """Column values ``(len(names),)`` of a configuration ``(nq,)``."""

@@ -1,4 +1,4 @@
-"""Identifiability at the estimate, and why a rank falls short of the theory (issue 11 item 3).
+"""Identifiability at the estimate, and why a rank falls short of the theory.
 
 :func:`rank_report` recomputes the base set of a calibration at the identified
 model (markers where they were found, joints as identified) and compares four

@@ -1,4 +1,4 @@
-"""Calibrated URDF export (issue 4, item 8).
+"""Calibrated URDF export.
 
 Starting from the nominal URDF text, the identified parameters are written as
 

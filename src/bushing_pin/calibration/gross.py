@@ -1,4 +1,4 @@
-"""Gross errors in point campaigns: a robust first pass before the least-squares fit (issue 24).
+"""Gross errors in point campaigns: a robust first pass before the least-squares fit.
 
 One bad cell (a decimal point moved, a flipped sign, swapped digits, a row whose joints belong to
 another pose) is metres or centimetres off while the noise is tens of microns; least squares spreads

@@ -1,4 +1,4 @@
-"""Nonlinear least-squares identification on the base parameters (issue 4, item 6).
+"""Nonlinear least-squares identification on the base parameters.
 
 Only the base (identifiable) parameters of :func:`~bushing_pin.calibration.regressor.identifiability`
 are estimated; the others stay at zero. Because the redundancies of the error
@@ -9,7 +9,7 @@ frames never make the solver drop identifiable parameters.
 
 With ``FitOptions.prior_scale`` the estimate is instead the maximum a
 posteriori (Tikhonov) one of every estimated parameter, with a zero-mean
-Gaussian prior on the joint errors (issue 11 item 4): weakly excited
+Gaussian prior on the joint errors: weakly excited
 directions stay near nominal instead of being dropped or amplified.
 
 The base set is chosen at the start (registered base frame and marker points)
@@ -27,7 +27,9 @@ frame far from the nominal one is fine.
 
 from __future__ import annotations
 
+import pickle
 import time
+import weakref
 from dataclasses import replace
 
 import numpy as np
@@ -161,9 +163,8 @@ def _identify(
         x0 = layout.check(np.array(start, dtype=float))
     r0, J0 = residuals(chain, layout, x0, campaign, noise)
     cand = options.candidates(layout)
-    J_rich = structural_regressor(chain, layout, noise)
+    J_rich, rich_rank = _structural(chain, layout, noise, cand)
     ident = identifiability(J0, layout, candidates=cand, J_structural=J_rich)
-    rich_rank = regressor_rank(J_rich[:, cand])
     if ident.rank < rich_rank and not options.allow_unexcited:
         missing = [d.name for d in ident.dependencies if d.reason == "not excited by these poses"]
         raise DegenerateInput(
@@ -316,6 +317,33 @@ def _solve(
     if prior_w is not None:  # report the data part only
         res.fun = res.fun[: -est.size]
     return full(res.x), res
+
+
+#: ``{chain: {(layout, noise): (J_rich, {candidates: rank})}}``: what a chain's identifications share.
+_STRUCTURAL: weakref.WeakKeyDictionary[Chain, dict[bytes, tuple[np.ndarray, dict[bytes, int]]]] = (
+    weakref.WeakKeyDictionary()
+)
+
+
+def _structural(chain: Chain, layout: ParameterLayout, noise: Noise, cand: np.ndarray) -> tuple[np.ndarray, int]:
+    """The rich reference regressor and its rank over ``cand``, computed once per chain, layout and noise.
+
+    Both depend on nothing the campaign measured (seeded random configurations at the nominal model): a
+    Monte Carlo that identifies thousands of campaigns on one chain builds them once. Read-only.
+    """
+    per_chain = _STRUCTURAL.setdefault(chain, {})
+    key = pickle.dumps((layout, noise))
+    if key not in per_chain:
+        if len(per_chain) >= 8:
+            per_chain.pop(next(iter(per_chain)))
+        J = structural_regressor(chain, layout, noise)
+        J.setflags(write=False)
+        per_chain[key] = (J, {})
+    J_rich, ranks = per_chain[key]
+    ck = np.asarray(cand).tobytes()
+    if ck not in ranks:
+        ranks[ck] = regressor_rank(J_rich[:, cand])
+    return J_rich, ranks[ck]
 
 
 def structural_regressor(

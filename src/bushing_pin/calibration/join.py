@@ -1,4 +1,4 @@
-"""Join a tracker export with a controller's joint log (issue 11 item 2).
+"""Join a tracker export with a controller's joint log.
 
 A laser tracker or motion-capture system writes the marker positions (any layout of
 :mod:`~bushing_pin.calibration.csvio`, no joint columns); the robot controller writes the joint
@@ -21,6 +21,7 @@ import numpy as np
 from bushing_pin.calibration.chain import Chain
 from bushing_pin.calibration.csvio import ParsedCampaign, parse_campaign
 from bushing_pin.calibration.csvtable import read_text
+from bushing_pin.calibration.exports import ExportConvention
 from bushing_pin.errors import InvalidParameter, MalformedFile, excerpt
 
 KEYS = ("pose", "time")
@@ -35,6 +36,7 @@ def join_campaign(
     tolerance: float = 0.05,
     units: str = "m",
     fixed: dict[str, float] | None = None,
+    convention: ExportConvention | None = None,
 ) -> ParsedCampaign:
     """The campaign of a tracker export whose configurations come from a joint log.
 
@@ -46,6 +48,8 @@ def join_campaign(
         tolerance: largest time difference accepted for ``key="time"`` (s, > 0).
         units: unit of the tracker's positions (``m``, ``mm``, ``cm``).
         fixed: joints held (m, rad) that the joint log has no column for.
+        convention: the controller's conventions (:mod:`.exports`), applied to both files (the joints
+            to the log, the quaternion order to the tracker export).
 
     Raises:
         MalformedFile: a file without the key column, a posture without its joints, a time without a
@@ -56,8 +60,10 @@ def join_campaign(
         raise InvalidParameter(f"join key must be one of {', '.join(KEYS)}, got {key!r}")
     if not (np.isfinite(tolerance) and tolerance > 0):
         raise InvalidParameter(f"join tolerance must be > 0 s, got {tolerance!r}")
-    meas = parse_campaign(read_text(tracker), chain, str(tracker), units=units, fixed=fixed, require_joints=False)
-    log = parse_campaign(read_text(joints), chain, str(joints), fixed=fixed)
+    meas = parse_campaign(
+        read_text(tracker), chain, str(tracker), units=units, fixed=fixed, require_joints=False, convention=convention
+    )
+    log = parse_campaign(read_text(joints), chain, str(joints), fixed=fixed, convention=convention)
     if log.configurations is None:
         raise MalformedFile(f"{joints}: a joint log holds joint columns (and pose or time) only")
     camp = meas.measured(tracker)

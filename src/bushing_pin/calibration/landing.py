@@ -35,7 +35,7 @@ to that value. A model that knows only ``hook_tcp`` also fixes
 ``hook_telescope`` to the hole spacing minus d7 (so the upper hook meets the
 upper hole in the nominal geometry) and solves the 5-D task (lower hook
 position + boom direction). A model whose campaign also measured
-``upper_hook`` (issue 10 item 3) knows where both hooks are: it solves the
+``upper_hook`` knows where both hooks are: it solves the
 6-D task "each hook on its hole" with the six free joints (``hook_telescope``
 included). :func:`aim` is that one IK call.
 

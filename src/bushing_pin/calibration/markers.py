@@ -1,4 +1,4 @@
-"""Markers: what an instrument measures on the robot (issue 10 item 3, issue 11 item 2).
+"""Markers: what an instrument measures on the robot.
 
 A *marker* is a measured point (a laser-tracker reflector, a motion-capture
 marker) or, for pose data, a measured frame, attached to a named frame of the

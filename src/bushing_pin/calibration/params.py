@@ -1,6 +1,6 @@
 """Named geometric error parameters of a serial chain (the calibration's unknowns).
 
-The error model (issue 4, item 1; the paper's Eq. 34-38 written on Pinocchio's
+The error model (the paper's Eq. 34-38 written on Pinocchio's
 joint placements):
 
 * every joint placement ``M_j`` (``model.jointPlacements[j]``) becomes

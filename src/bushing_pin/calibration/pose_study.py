@@ -29,7 +29,7 @@ from bushing_pin.calibration.poses import (
 from bushing_pin.calibration.residuals import Noise
 from bushing_pin.calibration.simulate import cycle_pairs
 from bushing_pin.calibration.validate import observation_jacobian
-from bushing_pin.errors import InvalidParameter
+from bushing_pin.errors import DegenerateInput, InvalidParameter
 
 #: Random sets the selection is compared with.
 RANDOM_SETS = 20
@@ -93,6 +93,39 @@ class PoseStudy:
         }
 
 
+#: At most this many random configurations are drawn per admissible one asked for (then the hall is too tight).
+MAX_DRAWS_PER_KEPT = 20
+
+
+def draw_configurations(
+    chain: Chain,
+    gen: np.random.Generator,
+    n: int,
+    admissible: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> np.ndarray:
+    """``(n, nq)`` random configurations within the limits (:meth:`Chain.random_configurations`), admissible ones.
+
+    Raises:
+        DegenerateInput: fewer than one in :data:`MAX_DRAWS_PER_KEPT` drawn configurations is admissible.
+    """
+    if admissible is None:
+        return chain.random_configurations(gen, n)
+    kept: list[np.ndarray] = []
+    found = drawn = 0
+    while found < n:
+        if drawn >= MAX_DRAWS_PER_KEPT * n:
+            raise DegenerateInput(
+                f"only {found} of {drawn} random configurations are admissible (collision-free in the scene); "
+                f"{n} are needed: check the scene, or ask for fewer candidates"
+            )
+        Q = chain.random_configurations(gen, n)
+        drawn += n
+        ok = np.asarray(admissible(Q), dtype=bool)
+        kept.append(Q[ok])
+        found += int(ok.sum())
+    return np.vstack(kept)[:n]
+
+
 def study_poses(
     chain: Chain,
     measurement: str,
@@ -104,21 +137,37 @@ def study_poses(
     index: str = "O1",
     rng: np.random.Generator | int = 0,
     progress: Callable[[int], object] | None = None,
+    admissible: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> PoseStudy:
     """Select ``n`` of ``candidates`` random configurations and compare with random sets of ``compare``.
 
+    Args:
+        chain: the measured chain (its markers and joint limits).
+        measurement: ``"position"``, ``"pose"`` or ``"distance"``.
+        noise: the instrument's noise (m, rad).
+        n: configurations (pairs for distance) to select.
+        compare: size of the random sets compared with.
+        candidates: random candidate configurations.
+        index: the observability index (:data:`~bushing_pin.calibration.poses.INDICES`).
+        rng: generator or seed of the candidates.
+        progress: called with 1 per selected configuration.
+        admissible: ``Q (N, nq) -> (N,) bool``, the configurations the robot may take (e.g. collision-free
+            in the hall, :func:`bushing_pin.workflow.admissible.collision_free`); the candidates and the
+            test configurations are drawn among them (default: every configuration within the limits).
+
     Raises:
         InvalidParameter: ``n`` or ``compare`` above ``candidates`` or below the base-parameter count allows.
+        DegenerateInput: fewer than one drawn configuration in :data:`MAX_DRAWS_PER_KEPT` is admissible.
     """
     if max(n, compare) > candidates:
         raise InvalidParameter(f"--n ({n}) and --compare ({compare}) must be <= --candidates ({candidates})")
     gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
-    Qc = chain.random_configurations(gen, candidates)
+    Qc = draw_configurations(chain, gen, candidates, admissible)
     pairs = None
     if measurement == "distance":  # more candidate pairs than configurations: two cycles
         pairs = np.concatenate([cycle_pairs(len(Qc), gen), cycle_pairs(len(Qc), gen)])
     cs = candidate_set(chain, measurement, Qc, noise, pairs)
-    Qt = chain.random_configurations(gen, TEST_CONFIGURATIONS)
+    Qt = draw_configurations(chain, gen, TEST_CONFIGURATIONS, admissible)
     layout = chain.layout(measurement)
     tp = cycle_pairs(len(Qt), gen) if measurement == "distance" else None
     G = observation_jacobian(chain, layout, layout.zeros(), np.array(cs.base_indices), Qt, tp)

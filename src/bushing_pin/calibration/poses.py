@@ -1,4 +1,4 @@
-"""Observability indices and optimal pose selection (issue 4, item 9).
+"""Observability indices and optimal pose selection.
 
 For the base-parameter regressor ``J`` (whitened, columns scaled so that
 parameters are comparable: radians times ``ANGLE_SCALE`` metres) with singular

@@ -1,4 +1,4 @@
-"""Identifiability: base (identifiable) parameters of a stacked regressor (issue 4, item 5).
+"""Identifiability: base (identifiable) parameters of a stacked regressor.
 
 The regressor is the weighted residual Jacobian (:mod:`~bushing_pin.calibration.residuals`)
 at the campaign's configurations. Its columns are scaled to unit norm, then

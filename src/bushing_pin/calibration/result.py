@@ -194,6 +194,7 @@ class CalibrationResult:
                 {"name": names[i], "value": float(self.x[i]), "std_error": float(s)}
                 for i, s in zip(self.base_indices, self.std_errors)
             ],
+            "covariance": self.covariance.tolist(),  # of "parameters", in their order (SI); the hand-eye's origin prior
             "undetermined": list(self.undetermined),
             "correlation_warnings": self.correlations(),
             "full_vector": self.layout.to_dict(self.x),

@@ -33,18 +33,29 @@ leaves the rotation about the sweep axis through it free).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import dataclasses
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
+from bushing_pin import verdict
 from bushing_pin.calibration._blas import single_blas_thread
 from bushing_pin.calibration.artefact import ArtefactPrior, Plane, Sphere
+from bushing_pin.calibration.scanner_checks import (
+    ESTIMATOR,
+    ambiguity_check,
+    jackknife_se,
+    placement_checks,
+    relative_gradient,
+    select_at_solution,
+)
 from bushing_pin.calibration.scanner_model import (
     ArtefactScan,
     RangeModel,
     scanner_placements,
     simulate_artefact_scan,
+    solve_ranges,
 )
 from bushing_pin.calibration.scanner_observability import (
     EXPECTED_MOUNT_ERROR,
@@ -54,12 +65,14 @@ from bushing_pin.calibration.scanner_observability import (
     identifiability,
     marginal_information,
 )
-from bushing_pin.errors import ConvergenceError, DegenerateInput, InvalidParameter
+from bushing_pin.calibration.scanner_origin import OriginPrior
+from bushing_pin.calibration.scanner_result import HandEyeResult
+from bushing_pin.calibration.scanner_start import sphere_start
+from bushing_pin.errors import DegenerateInput, InvalidParameter
 from bushing_pin.model import Manipulator
 
-
-def _cholesky_inverse(C: np.ndarray) -> np.ndarray:
-    return np.linalg.inv(np.linalg.cholesky(C))
+#: Standard error per axis (m) standing for "no information" on a sphere's centre that no tracker measured.
+UNKNOWN_CENTRE = 1e3
 
 
 @dataclass(frozen=True)
@@ -75,6 +88,8 @@ class HandEyeOptions:
         expected: the mounting error a parameter is judged against (m, rad).
         max_nfev: solver budget (function evaluations).
         tol: ``ftol = xtol = gtol`` of the solver.
+        pose_bias: the model's positioning error per profile that the residual-structure check tolerates (m).
+        loo: compute the leave-one-profile-out standard errors.
     """
 
     sigma: float = 2e-4
@@ -83,6 +98,8 @@ class HandEyeOptions:
     expected: tuple[float, float] = EXPECTED_MOUNT_ERROR
     max_nfev: int = 200
     tol: float = 1e-12
+    pose_bias: float = 2e-4
+    loo: bool = True
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.sigma) and self.sigma > 0):
@@ -93,237 +110,205 @@ class HandEyeOptions:
             raise InvalidParameter(f"outlier_threshold = {self.outlier_threshold!r} must be > 2 (sigmas)")
 
 
-@dataclass(frozen=True)
-class HandEyeResult:
-    """The identified scanner placement and its uncertainty (SI).
+def _start(
+    model: Manipulator, scan: ArtefactScan, prior: ArtefactPrior | None, radius: float | None
+) -> tuple[ArtefactPrior, np.ndarray, list]:
+    """``(prior, x0 (9,), candidates)``: the model's placement, or the global start when the centre is unknown.
 
-    Attributes:
-        scanner: the scanner frame.
-        psi: ``(6,)`` correction ``[t (m); r (rad)]`` in the scanner frame, applied on the right of the
-            model's placement.
-        placement: ``(4, 4)`` the new placement ``jMs`` of the scanner frame on its parent joint.
-        artefact: the artefact as estimated (W).
-        covariance: ``(9, 9)`` covariance of ``[psi; da]`` (ranges and the tracker's prior).
-        identifiability: what the scans and the tracker's prior determine (at the estimate).
-        rms_range: RMS range residual of the kept returns (m).
-        variance_factor: reduced chi-square of the kept range residuals (about 1 if ``sigma`` is right).
-        n_returns: returns kept.
-        kept: ``(n_returns,)`` their indices among the scan's returns.
-        n_grazing: returns left out as grazing.
-        n_outliers: returns dropped as outliers.
-        nfev: solver function evaluations.
+    The global start (:func:`~bushing_pin.calibration.scanner_start.sphere_start`) takes the scanner's parent
+    joint frame at every profile for the flange; the centre it finds is the sphere's, with no information
+    (:data:`UNKNOWN_CENTRE` per axis) in place of a tracker's.
     """
-
-    scanner: str
-    psi: np.ndarray
-    placement: np.ndarray
-    artefact: Sphere | Plane
-    covariance: np.ndarray
-    identifiability: HandEyeIdentifiability
-    rms_range: float
-    variance_factor: float
-    n_returns: int
-    kept: np.ndarray
-    n_grazing: int
-    n_outliers: int
-    nfev: int
-    options: HandEyeOptions = field(default_factory=HandEyeOptions)
-
-    @property
-    def psi_covariance(self) -> np.ndarray:
-        """``(6, 6)`` covariance of ``psi`` (m^2, rad^2)."""
-        return self.covariance[:6, :6]
-
-    @property
-    def std_errors(self) -> np.ndarray:
-        """``(6,)`` standard errors of ``psi`` (m, rad)."""
-        return np.sqrt(np.diag(self.psi_covariance))
-
-    @property
-    def translation_se(self) -> float:
-        """RMS standard error of the placement's translation (m): ``sqrt(tr C_tt)``."""
-        return float(np.sqrt(np.trace(self.covariance[:3, :3])))
-
-    @property
-    def rotation_se(self) -> float:
-        """RMS standard error of the placement's rotation (rad): ``sqrt(tr C_rr)``."""
-        return float(np.sqrt(np.trace(self.covariance[3:6, 3:6])))
-
-    def to_dict(self) -> dict[str, object]:
-        """JSON-ready report (SI)."""
-        return {
-            "scanner": self.scanner,
-            "correction": dict(zip(PSI_NAMES, self.psi.tolist())),
-            "std_errors": dict(zip(PSI_NAMES, self.std_errors.tolist())),
-            "translation_se_m": self.translation_se,
-            "rotation_se_rad": self.rotation_se,
-            "placement_on_parent_joint": self.placement.tolist(),
-            "artefact": self.artefact.to_dict(),
-            "identifiability": self.identifiability.to_dict(),
-            "rms_range_m": self.rms_range,
-            "variance_factor": self.variance_factor,
-            "returns": self.n_returns,
-            "grazing_dropped": self.n_grazing,
-            "outliers_dropped": self.n_outliers,
-            "nfev": self.nfev,
-            "sigma_m": self.options.sigma,
-        }
-
-
-@dataclass(frozen=True)
-class _Solution:
-    """What :func:`_solve` stopped at: residuals, function evaluations, whether a stopping rule held, why."""
-
-    fun: np.ndarray
-    nfev: int
-    converged: bool
-    message: str
-
-
-def _solve(
-    ranges: RangeModel,
-    measured: np.ndarray,
-    prior: ArtefactPrior,
-    x0: np.ndarray,
-    free: np.ndarray,
-    options: HandEyeOptions,
-) -> tuple[_Solution, np.ndarray, np.ndarray]:
-    """Levenberg-Marquardt over ``x[free]`` on the whitened range residuals and the prior rows.
-
-    Marquardt's scaling (the normal matrix's diagonal), the damping divided by 3 after a step that lowers
-    the cost and multiplied by 4 until one does; stopping rule (MINPACK's, at ``options.tol``): the step
-    below ``tol`` of the parameters' scale and the relative cost change below ``tol``, or the relative
-    gradient below ``tol``. A 9-parameter problem with a start within millimetres converges in 3-5
-    Gauss-Newton-like steps; each needs one Jacobian.
-
-    Returns ``(solution, x, J)``: the full ``(9,)`` solution and the ``(n + 3, 9)`` Jacobian there.
-    """
-    Linv = _cholesky_inverse(prior.covariance)
-    sigma = options.sigma
-    Jp = np.zeros((3, 9))
-    Jp[:, 6:] = Linv
-    scale = np.concatenate([[1e-3] * 3, [1e-3] * 3, np.sqrt(np.diag(prior.covariance))])
-
-    def residual(x: np.ndarray) -> np.ndarray:
-        return np.concatenate([(measured - ranges.ranges(x)) / sigma, Linv @ x[6:]])
-
-    def jacobian(x: np.ndarray) -> np.ndarray:
-        return np.vstack([-ranges.jacobian(x) / sigma, Jp])
-
-    x = x0.copy()
-    r = residual(x)
-    cost = float(r @ r)
-    nfev, lam = 1, 1e-3
-    message, converged = f"no convergence within {options.max_nfev} evaluations", False
-    J = jacobian(x)
-    while nfev < options.max_nfev:
-        Jf = J[:, free]
-        A, g = Jf.T @ Jf, Jf.T @ r
-        d = np.maximum(np.diag(A), 1e-300)
-        if np.max(np.abs(g) / np.sqrt(d * max(cost, 1e-300))) <= options.tol:
-            message, converged = "relative gradient below tol", True
-            break
-        while nfev < options.max_nfev:
-            step = -np.linalg.solve(A + lam * np.diag(d), g)
-            trial = x.copy()
-            trial[free] += step
-            r2 = residual(trial)
-            nfev += 1
-            cost2 = float(r2 @ r2)
-            if cost2 <= cost:
-                break
-            lam *= 4.0
-        else:
-            break
-        small = np.all(np.abs(step) <= options.tol * scale[free] + 1e-15)
-        flat = cost - cost2 <= options.tol * cost
-        x, r, cost = trial, r2, cost2
-        lam = max(lam / 3.0, 1e-12)
-        J = jacobian(x)
-        if small or (flat and lam <= 1e-3):
-            message, converged = "step and cost change below tol", True
-            break
-    return _Solution(r, nfev, converged, message), x, J
+    if prior is not None:
+        return prior, np.zeros(9), []
+    if radius is None or not (np.isfinite(radius) and radius > 0):
+        raise InvalidParameter(f"a sphere whose centre is unknown needs its radius, got {radius!r} (m)")
+    jMs = np.array(model.model.frames[model.frame_id(scan.scanner)].placement.homogeneous)
+    R, p = scanner_placements(model, scan.Q, scan.scanner)
+    oMs = np.tile(np.eye(4), (len(R), 1, 1))
+    oMs[:, :3, :3], oMs[:, :3, 3] = R, p
+    F = oMs @ np.linalg.inv(jMs)
+    candidates = sphere_start(F, scan.points(), scan.profile, float(radius))
+    X, c, _, _ = candidates[0]
+    x0 = np.zeros(9)
+    x0[:6] = pin.log6(pin.SE3(np.linalg.inv(jMs) @ X)).vector
+    return (
+        ArtefactPrior(Sphere(c, float(radius)), np.eye(3) * UNKNOWN_CENTRE**2),
+        x0,
+        [(jMs, cand) for cand in candidates],
+    )
 
 
 def fit_scanner(
     model: Manipulator,
     scan: ArtefactScan,
-    prior: ArtefactPrior,
+    prior: ArtefactPrior | None,
     options: HandEyeOptions | None = None,
     *,
     returns: np.ndarray | None = None,
+    radius: float | None = None,
+    origin_prior: OriginPrior | None = None,
+    accept_suspect: bool = False,
 ) -> HandEyeResult:
     """Identify the scanner's placement on its link from artefact profiles (module docstring).
 
     Args:
         model: the belief's robot (calibrated), rooted at the tracker frame W.
         scan: the artefact profiles and their commanded configurations.
-        prior: the artefact as the tracker measured it (W).
+        prior: the artefact as the tracker measured it (W), or ``None``: a sphere whose centre is unknown
+            (``radius`` given; the global start finds it).
         options: noise and solver options.
         returns: indices of the returns to fit, as they are (no grazing or outlier selection; e.g. a
             previous fit's ``kept``, to compare two fits on the same data); default: selected here.
+        radius: the sphere's radius when its centre is unknown (m).
+        origin_prior: the position campaign's estimate of the scanner's origin (:mod:`.scanner_origin`).
+        accept_suspect: a failed self-check is a loud warning, not a refusal.
 
     Raises:
         DegenerateInput: too few returns, or the scans do not determine all six parameters (the message
             names what is not excited).
-        ConvergenceError: the solver stopped without converging.
+        Untrustworthy: a self-check failed (not converged, variance factor, standard errors, residual
+            structure, returns kept, the mirrored placement; :mod:`.scanner_checks`).
     """
     options = options or HandEyeOptions()
+    sigma = options.sigma
+    extra = None if origin_prior is None else origin_prior.rows
     with single_blas_thread():
+        prior, x0, candidates = _start(model, scan, prior, radius)
         every = RangeModel.of(model, scan, np.arange(len(scan.ranges)), prior)
-        x0 = np.zeros(9)
-        t, _, u, n = every.evaluate(x0)
-        cos = np.abs(np.einsum("ij,ij->i", n, u))
-        seen = np.isfinite(t) & (cos >= options.min_cos)
+
+        def evaluate(state: tuple) -> tuple[np.ndarray, np.ndarray]:
+            return (scan.ranges - every.ranges(state[1])) / sigma, every.cosines(state[1])
+
+        r0, cos0 = evaluate((None, x0))
+        seen = np.isfinite(r0) & (cos0 >= options.min_cos)
         if returns is not None:
-            seen = np.zeros(len(t), dtype=bool)
+            seen = np.zeros(len(r0), dtype=bool)
             seen[np.asarray(returns, dtype=int)] = True
-        rows = np.flatnonzero(seen)
-        n_grazing = len(t) - len(rows)
-        if len(rows) < 20:
+        if seen.sum() < 20:
             raise DegenerateInput(
-                f"only {len(rows)} of {len(t)} returns see the artefact at |cos i| >= {options.min_cos}; "
+                f"only {int(seen.sum())} of {len(r0)} returns see the artefact at |cos i| >= {options.min_cos}; "
                 "check the artefact's measured position and the configurations"
             )
-        ranges = every.subset(rows)
-        fixed, _ = determined(ranges.jacobian(x0) / options.sigma, prior.covariance, options.expected)
+        Jd = every.subset(seen).jacobian(x0) / sigma
+        fixed, _ = determined(
+            Jd if extra is None else np.vstack([Jd, extra(x0)[1]]), prior.covariance, options.expected
+        )
         free = np.concatenate([~fixed, np.ones(3, dtype=bool)])
-        res, x, J = _solve(ranges, scan.ranges[rows], prior, x0, free, options)
-        bad = np.abs(res.fun[: len(rows)]) > options.outlier_threshold
-        n_out = int(bad.sum()) if bad.sum() < len(rows) // 2 and returns is None else 0
-        if n_out:
-            rows, ranges = rows[~bad], ranges.subset(~bad)
-            res, x, J = _solve(ranges, scan.ranges[rows], prior, x, free, options)
-    if not res.converged:
-        raise ConvergenceError(f"hand-eye fit did not converge after {res.nfev} evaluations: {res.message}")
+        last = [x0]
+
+        def solve(mask: np.ndarray) -> tuple:
+            res, x, J = solve_ranges(every.subset(mask), scan.ranges[mask], prior, last[0], free, options, extra)
+            last[0] = x
+            return res, x, J
+
+        if returns is None:
+            (res, x, J), seen, n_grazing, n_out, rounds = select_at_solution(
+                solve, evaluate, seen, min_cos=options.min_cos, threshold=options.outlier_threshold
+            )
+        else:
+            (res, x, J), n_grazing, n_out, rounds = solve(seen), int((~seen).sum()), 0, 1
+        rows = np.flatnonzero(seen)
+        ambiguity = np.inf
+        if candidates:
+            (res, x, J), ambiguity = _other_side(
+                candidates, (res, x, J), every.subset(seen), scan.ranges[rows], prior, free, options, extra
+            )
     n_data = len(rows)
-    cov = np.zeros((9, 9))
     Jf = J[:, free]
+    cov = np.zeros((9, 9))
     cov[np.ix_(free, free)] = np.linalg.inv(Jf.T @ Jf)
     scale = np.array([options.expected[0]] * 3 + [options.expected[1]] * 3)
-    for i in np.flatnonzero(~free):  # not estimated: the expected mounting error is all that is known
+    for i in np.flatnonzero(fixed):  # not estimated: the expected mounting error is all that is known
         cov[i, i] = scale[i] ** 2
     r = res.fun[:n_data]
-    jMs = np.array(model.model.frames[model.frame_id(scan.scanner)].placement.homogeneous) @ np.array(
-        pin.exp6(pin.Motion(x[:6])).homogeneous
+    dof = max(n_data - int(free.sum()), 1)
+    jMs0 = np.array(model.model.frames[model.frame_id(scan.scanner)].placement.homogeneous)
+    jMs = jMs0 @ np.array(pin.exp6(pin.Motion(x[:6])).homogeneous)
+    loo, loo_rot, loo_t = _leave_one_out(Jf, res.fun, scan.profile[rows], free, scan.n_profiles) if options.loo else (
+        np.full(9, np.nan), np.full(scan.n_profiles, np.nan), np.full(scan.n_profiles, np.nan))  # fmt: skip
+    counts = np.bincount(scan.profile[rows], minlength=scan.n_profiles)
+    prms = np.array([np.sqrt(np.mean(r[scan.profile[rows] == k] ** 2)) * sigma if counts[k] else np.nan
+                     for k in range(scan.n_profiles)])  # fmt: skip
+    result = HandEyeResult(
+        scanner=scan.scanner, psi=x[:6].copy(), placement=jMs, artefact=prior.artefact.moved(x[6:]), covariance=cov,
+        identifiability=identifiability(J[:n_data] if extra is None else np.vstack([J[:n_data], extra(x)[1]]),
+                                        prior.covariance, options.expected, fixed),
+        rms_range=float(np.sqrt(np.mean((r * sigma) ** 2))), variance_factor=float(r @ r / dof), n_returns=n_data,
+        kept=rows, n_grazing=n_grazing, n_outliers=n_out, nfev=int(res.nfev), options=options, loo_std_errors=loo,
+        loo_rotation=loo_rot, loo_translation=loo_t, profile_rms=prms, rounds=rounds, centre_known=not candidates,
+        origin_prior=origin_prior,
+    )  # fmt: skip
+    checks = placement_checks(
+        converged=res.converged,
+        rel_grad=relative_gradient(Jf, res.fun),
+        variance_factor=result.variance_factor,
+        dof=dof,
+        rotation_se=result.rotation_se,
+        translation_se=result.translation_se,
+        translation=float(np.linalg.norm(jMs[:3, 3])),
+        residuals=r * sigma,
+        groups=scan.profile[rows],
+        sigma=sigma,
+        pose_bias=options.pose_bias,
+        kept_fraction=n_data / max(len(scan.ranges), 1),
     )
-    return HandEyeResult(
-        scanner=scan.scanner,
-        psi=x[:6].copy(),
-        placement=jMs,
-        artefact=prior.artefact.moved(x[6:]),
-        covariance=cov,
-        identifiability=identifiability(J[:n_data], prior.covariance, options.expected, fixed),
-        rms_range=float(np.sqrt(np.mean((r * options.sigma) ** 2))),
-        variance_factor=float(r @ r / max(n_data - 9, 1)),
-        n_returns=n_data,
-        kept=rows,
-        n_grazing=n_grazing,
-        n_outliers=n_out,
-        nfev=int(res.nfev),
-        options=options,
-    )
+    if candidates:
+        checks.append(ambiguity_check(ambiguity))
+    v = verdict.judge(ESTIMATOR, checks, accept_suspect=accept_suspect)
+    return dataclasses.replace(result, verdict=v)
+
+
+def _leave_one_out(
+    Jf: np.ndarray, f: np.ndarray, profile: np.ndarray, free: np.ndarray, n_profiles: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(jackknife SE (9,), rotation (P,), translation (P,))`` of the leave-one-profile-out estimates.
+
+    Each is one Gauss-Newton step from the solution without the profile's rows (the gradient is zero at the
+    solution, so the step is ``(H - J_k^T J_k)^-1 J_k^T f_k``): first order in the profile's influence, and
+    one ``(9, 9)`` solve per profile instead of a refit of every other return.
+    """
+    n = len(profile)
+    H = Jf.T @ Jf
+    dev, rot, tr = [], np.full(n_profiles, np.nan), np.full(n_profiles, np.nan)
+    for k in np.unique(profile):
+        sel = np.flatnonzero(profile == k)
+        Jk, fk = Jf[sel], f[sel]
+        try:
+            d = np.linalg.solve(H - Jk.T @ Jk, Jk.T @ fk)
+        except np.linalg.LinAlgError:  # the profile alone determines a parameter
+            continue
+        full = np.zeros(9)
+        full[free] = d
+        dev.append(full)
+        rot[k], tr[k] = np.linalg.norm(full[3:6]), np.linalg.norm(full[:3])
+    if len(dev) < 4 or n < 20:
+        return np.full(9, np.nan), rot, tr
+    return jackknife_se(np.array(dev)), rot, tr
+
+
+def _other_side(candidates, state, ranges, measured, prior, free, options, extra):
+    """``(state, chi-square gap)``: the fit from the best start on the other side of the laser plane, if better.
+
+    The gap is the difference of the two whitened costs (``inf``: no distinct alternative); below
+    :data:`~bushing_pin.calibration.scanner_checks.AMBIGUITY` the data do not tell the two apart.
+    """
+    res, x, _ = state
+    jMs = candidates[0][0]
+    X = jMs @ np.array(pin.exp6(pin.Motion(x[:6])).homogeneous)
+    for _, (Xa, ca, _, _) in candidates[1:]:
+        if np.linalg.norm(pin.log3(X[:3, :3].T @ Xa[:3, :3])) < 0.5:
+            continue
+        xa = np.zeros(9)
+        xa[:6] = pin.log6(pin.SE3(np.linalg.inv(jMs) @ Xa)).vector
+        xa[6:] = ca - prior.artefact.centre
+        alt = solve_ranges(ranges, measured, prior, xa, free, options, extra)
+        Xb = jMs @ np.array(pin.exp6(pin.Motion(alt[1][:6])).homogeneous)
+        if np.linalg.norm(pin.log3(X[:3, :3].T @ Xb[:3, :3])) < 0.1:
+            return state, np.inf  # it came back to the same placement
+        ours, theirs = float(res.fun @ res.fun), float(alt[0].fun @ alt[0].fun)
+        return (alt, ours - theirs) if theirs < ours else (state, theirs - ours)
+    return state, np.inf
 
 
 def hand_eye_floor(

@@ -9,12 +9,15 @@ parameters ``da``) at the range ``t``. :class:`RangeModel` gives ``t`` and ``dt 
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
 from bushing_pin.calibration.artefact import (
+    MIN_COS,
     ArtefactPrior,
     Plane,
     Sphere,
@@ -155,17 +158,43 @@ def scanner_placements(model: Manipulator, Q: np.ndarray, scanner: str) -> tuple
 class RangeModel:
     """Predicted ranges of returns and their Jacobian w.r.t. ``x = [psi (6); da (3)]`` (module docstring).
 
+    A sphere is intersected in each profile's own scanner frame (before ``psi``): its centre is moved there once
+    per profile, so a return costs no rotation of its own; the Jacobian's position rows need none either
+    (``R0^T n`` is the normal in that frame). A plane is intersected in the world.
+
     Args:
-        R0: ``(K, 3, 3)`` the model's scanner rotation at each return's profile (before ``psi``).
-        p0: ``(K, 3)`` the scanner's origin at each return's profile (m).
+        R0: ``(K, 3, 3)`` the model's scanner rotation at each return's profile (before ``psi``); with
+            ``profile``, ``(P, 3, 3)`` one per profile.
+        p0: ``(K, 3)`` the scanner's origin at each return's profile (m); with ``profile``, ``(P, 3)``.
         rays: ``(K, 3)`` unit ray directions in the scanner frame.
         prior: the artefact as measured (``da`` moves it).
+        profile: ``(K,)`` optional profile index of each return into ``R0`` and ``p0``.
     """
 
-    def __init__(self, R0: np.ndarray, p0: np.ndarray, rays: np.ndarray, prior: ArtefactPrior) -> None:
-        self.R0, self.p0, self.rays, self.prior = R0, p0, rays, prior
+    def __init__(
+        self,
+        R0: np.ndarray,
+        p0: np.ndarray,
+        rays: np.ndarray,
+        prior: ArtefactPrior,
+        profile: np.ndarray | None = None,
+    ) -> None:
+        self.profile = np.arange(len(rays)) if profile is None else np.asarray(profile, dtype=int)
+        self.R, self.p, self.rays, self.prior = np.asarray(R0), np.asarray(p0), rays, prior
         self._x: np.ndarray | None = None
         self._cache: tuple = ()
+        self._xl: np.ndarray | None = None
+        self._local: tuple = ()
+
+    @functools.cached_property
+    def R0(self) -> np.ndarray:
+        """``(K, 3, 3)`` the scanner's rotation at each return's profile (gathered once)."""
+        return self.R[self.profile]
+
+    @property
+    def p0(self) -> np.ndarray:
+        """``(K, 3)`` the scanner's origin at each return's profile (m)."""
+        return self.p[self.profile]
 
     @classmethod
     def of(
@@ -177,12 +206,47 @@ class RangeModel:
     ) -> RangeModel:
         """The model of the returns ``rows`` of ``scan`` seen through ``model``'s scanner."""
         R, p = scanner_placements(model, scan.Q, scan.scanner)
-        k = scan.profile[rows]
-        return cls(R[k], p[k], scan.rays[rows], prior)
+        return cls(R, p, scan.rays[rows], prior, scan.profile[rows])
 
     def subset(self, keep: np.ndarray) -> RangeModel:
         """The model of some of its returns."""
-        return RangeModel(self.R0[keep], self.p0[keep], self.rays[keep], self.prior)
+        return RangeModel(self.R, self.p, self.rays[keep], self.prior, self.profile[keep])
+
+    def local(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """A sphere's ``(t, tE, v, n_s)`` at ``x`` in each profile's scanner frame (before ``psi``).
+
+        ``t`` the ranges ``(K,)`` (m; a miss gets the range of its closest approach, continuous at tangency),
+        ``tE`` ``(3,)`` the rays' origin, ``v`` ``(K, 3)`` their directions, ``n_s`` ``(K, 3)`` the normals there.
+        """
+        if self._xl is not None and np.array_equal(x, self._xl):
+            return self._local
+        art = self.prior.artefact
+        assert isinstance(art, Sphere)
+        E = np.array(pin.exp6(pin.Motion(x[:6])).homogeneous)
+        centre = art.centre + np.asarray(x[6:], dtype=float)
+        cs = np.einsum("pji,pj->pi", self.R, centre - self.p)  # the centre in each profile's scanner frame
+        v = self.rays @ E[:3, :3].T
+        m = E[:3, 3] - cs[self.profile]
+        b = np.einsum("ij,ij->i", v, m)
+        disc = b * b - (np.einsum("ij,ij->i", m, m) - art.radius**2)
+        with np.errstate(invalid="ignore"):
+            t = -b - np.sqrt(disc)
+        hit = (disc >= 0) & (t > 0)
+        t = np.where(hit, t, -b)  # a miss: the closest approach
+        r = m + t[:, None] * v
+        n = r / art.radius
+        if not hit.all():
+            n[~hit] = r[~hit] / np.maximum(np.linalg.norm(r[~hit], axis=1, keepdims=True), 1e-300)
+        self._xl, self._local = x.copy(), (t, E[:3, 3], v, n)
+        return self._local
+
+    def cosines(self, x: np.ndarray) -> np.ndarray:
+        """``(K,)`` ``|n . u|`` of every return at ``x`` (the incidence; frame-free)."""
+        if isinstance(self.prior.artefact, Sphere):
+            _, _, v, n = self.local(x)
+            return np.abs(np.einsum("ij,ij->i", n, v))
+        _, _, u, n = self.evaluate(x)
+        return np.abs(np.einsum("ij,ij->i", n, u))
 
     def evaluate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(t, origins, directions, normals)`` at ``x``.
@@ -192,35 +256,134 @@ class RangeModel:
         """
         if self._x is not None and np.array_equal(x, self._x):
             return self._cache
-        E = np.array(pin.exp6(pin.Motion(x[:6])).homogeneous)
-        art = self.prior.artefact.moved(x[6:])
-        o = self.p0 + self.R0 @ E[:3, 3]
-        u = np.einsum("kij,kj->ki", self.R0, self.rays @ E[:3, :3].T)
-        t, n = art.intersect(o, u)
-        miss = ~np.isfinite(t)
-        if miss.any() and isinstance(art, Sphere):
-            m = o[miss] - art.centre
-            t[miss] = -np.einsum("ij,ij->i", u[miss], m)
-            r = o[miss] + t[miss, None] * u[miss] - art.centre
-            n[miss] = r / np.maximum(np.linalg.norm(r, axis=1, keepdims=True), 1e-300)
+        R0, p0 = self.R0, self.p0
+        if isinstance(self.prior.artefact, Sphere):
+            t, tE, v, n_s = self.local(x)
+            o = p0 + R0 @ tE
+            u = np.einsum("kij,kj->ki", R0, v)
+            n = np.einsum("kij,kj->ki", R0, n_s)
+        else:
+            E = np.array(pin.exp6(pin.Motion(x[:6])).homogeneous)
+            art = self.prior.artefact.moved(x[6:])
+            o = p0 + R0 @ E[:3, 3]
+            u = np.einsum("kij,kj->ki", R0, self.rays @ E[:3, :3].T)
+            t, n = art.intersect(o, u)
         self._x, self._cache = x.copy(), (t, o, u, n)
         return self._cache
 
     def ranges(self, x: np.ndarray) -> np.ndarray:
         """``(K,)`` predicted ranges at ``x`` (m)."""
+        if isinstance(self.prior.artefact, Sphere):
+            return self.local(x)[0]
         return self.evaluate(x)[0]
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
         """``(K, 9)`` derivative of the predicted ranges w.r.t. ``x`` (m per m or rad)."""
-        t, o, u, n = self.evaluate(x)
         E = np.array(pin.exp6(pin.Motion(x[:6])).homogeneous)
-        dt_do, dt_du, dt_da = range_derivatives(self.prior.artefact, o, u, t, n, x[6:])
-        # per unit shift / turn of the scanner frame: R^T dt/do, and u_s x (R^T dt/du) (du = R (w x u_s))
-        a = np.einsum("kji,kj->ki", self.R0, dt_do) @ E[:3, :3]
-        b = np.einsum("kji,kj->ki", self.R0, dt_du) @ E[:3, :3]
-        J = np.empty((len(t), 9))
-        J[:, :3] = a
-        J[:, 3:6] = np.cross(self.rays, b)
-        J[:, :6] = J[:, :6] @ np.array(pin.Jexp6(pin.Motion(x[:6])))
-        J[:, 6:] = dt_da
+        J = np.empty((len(self.rays), 9))
+        if isinstance(self.prior.artefact, Sphere):
+            # range_derivatives in the scanner frame: dt/do = -n/(n.u) (the cosine bounded at MIN_COS), dt/du = t dt/do,
+            # dt/da = n/(n.u) (the centre moves the surface; world axes)
+            t, _, v, n_s = self.local(x)
+            nu = np.einsum("ij,ij->i", n_s, v)[:, None]
+            nu = np.where(nu < 0, np.minimum(nu, -MIN_COS), np.maximum(nu, MIN_COS))
+            a = (-n_s / nu) @ E[:3, :3]
+            b = a * t[:, None]
+            J[:, 6:] = np.einsum("kij,kj->ki", self.R0, n_s / nu)
+        else:
+            t, o, u, n = self.evaluate(x)
+            dt_do, dt_du, dt_da = range_derivatives(self.prior.artefact, o, u, t, n, x[6:])
+            # per unit shift / turn of the scanner frame: R^T dt/do, and u_s x (R^T dt/du) (du = R (w x u_s))
+            a = np.einsum("kji,kj->ki", self.R0, dt_do) @ E[:3, :3]
+            b = np.einsum("kji,kj->ki", self.R0, dt_du) @ E[:3, :3]
+            J[:, 6:] = dt_da
+        u_s = self.rays  # u_s x b, written out (np.cross is several times slower on (K, 3))
+        J6 = np.empty((len(u_s), 6))
+        J6[:, :3] = a
+        J6[:, 3] = u_s[:, 1] * b[:, 2] - u_s[:, 2] * b[:, 1]
+        J6[:, 4] = u_s[:, 2] * b[:, 0] - u_s[:, 0] * b[:, 2]
+        J6[:, 5] = u_s[:, 0] * b[:, 1] - u_s[:, 1] * b[:, 0]
+        J[:, :6] = J6 @ np.array(pin.Jexp6(pin.Motion(x[:6])))
         return J
+
+
+@dataclass(frozen=True)
+class Solution:
+    """What :func:`solve_ranges` stopped at: residuals, function evaluations, whether a stopping rule held, why."""
+
+    fun: np.ndarray
+    nfev: int
+    converged: bool
+    message: str
+
+
+def solve_ranges(
+    ranges: RangeModel,
+    measured: np.ndarray,
+    prior: ArtefactPrior,
+    x0: np.ndarray,
+    free: np.ndarray,
+    options,
+    extra: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None,
+) -> tuple[Solution, np.ndarray, np.ndarray]:
+    """Levenberg-Marquardt over ``x[free]`` on the whitened range residuals and the prior rows.
+
+    Marquardt's scaling (the normal matrix's diagonal), the damping divided by 3 after a step that lowers
+    the cost and multiplied by 4 until one does; stopping rule (MINPACK's, at ``options.tol``): the step
+    below ``tol`` of the parameters' scale and the relative cost change below ``tol``, or the relative
+    gradient below ``tol``. A 9-parameter problem with a start within millimetres converges in 3-5
+    Gauss-Newton-like steps; each needs one Jacobian.
+
+    ``options`` has ``sigma`` (m), ``max_nfev`` and ``tol`` (:class:`~bushing_pin.calibration.scanner.HandEyeOptions`);
+    ``extra(x)`` gives more whitened prior rows and their Jacobian (the scanner origin's prior).
+
+    Returns ``(solution, x, J)``: the full ``(9,)`` solution and the ``(n + 3 [+ extra], 9)`` Jacobian there.
+    """
+    Linv = np.linalg.inv(np.linalg.cholesky(prior.covariance))
+    sigma = options.sigma
+    Jp = np.zeros((3, 9))
+    Jp[:, 6:] = Linv
+    scale = np.concatenate([[1e-3] * 3, [1e-3] * 3, np.sqrt(np.diag(prior.covariance))])
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        more = [] if extra is None else [extra(x)[0]]
+        return np.concatenate([(measured - ranges.ranges(x)) / sigma, Linv @ x[6:], *more])
+
+    def jacobian(x: np.ndarray) -> np.ndarray:
+        more = [] if extra is None else [extra(x)[1]]
+        return np.vstack([-ranges.jacobian(x) / sigma, Jp, *more])
+
+    x = x0.copy()
+    r = residual(x)
+    cost = float(r @ r)
+    nfev, lam = 1, 1e-3
+    message, converged = f"no convergence within {options.max_nfev} evaluations", False
+    J = jacobian(x)
+    while nfev < options.max_nfev:
+        Jf = J[:, free]
+        A, g = Jf.T @ Jf, Jf.T @ r
+        d = np.maximum(np.diag(A), 1e-300)
+        if np.max(np.abs(g) / np.sqrt(d * max(cost, 1e-300))) <= options.tol:
+            message, converged = "relative gradient below tol", True
+            break
+        while nfev < options.max_nfev:
+            step = -np.linalg.solve(A + lam * np.diag(d), g)
+            trial = x.copy()
+            trial[free] += step
+            r2 = residual(trial)
+            nfev += 1
+            cost2 = float(r2 @ r2)
+            if cost2 <= cost:
+                break
+            lam *= 4.0
+        else:
+            break
+        small = np.all(np.abs(step) <= options.tol * scale[free] + 1e-15)
+        flat = cost - cost2 <= options.tol * cost
+        x, r, cost = trial, r2, cost2
+        lam = max(lam / 3.0, 1e-12)
+        J = jacobian(x)
+        if small or (flat and lam <= 1e-3):
+            message, converged = "step and cost change below tol", True
+            break
+    return Solution(r, nfev, converged, message), x, J

@@ -16,6 +16,7 @@ tracker's prior on the artefact marginalised), the analogue of ``calibrate poses
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,6 +34,7 @@ from bushing_pin.calibration.scanner import (
     marginal_information,
     simulate_artefact_scan,
 )
+from bushing_pin.calibration.scanner_origin import OriginPrior
 from bushing_pin.decisions import argbest
 from bushing_pin.errors import DegenerateInput, InvalidParameter, MalformedFile
 from bushing_pin.model import Manipulator
@@ -368,6 +370,7 @@ def simulate_hand_eye(
     scanner: str = "lower_scanner",
     stations: tuple[np.ndarray, np.ndarray] | None = None,
     n_stations: int = 8,
+    origin: Callable[[np.ndarray], OriginPrior] | None = None,
 ) -> SimulatedHandEye:
     """The tracker measures ``sphere``, the true robot scans it, the model's scanner is placed.
 
@@ -381,6 +384,8 @@ def simulate_hand_eye(
         scanner: the scanner frame.
         stations: ``(Q, station)`` of the profiles (default: ``n_stations`` D-optimal ones planned on ``model``).
         n_stations: stations to choose when they are not given.
+        origin: the position campaign's prior on the scanner's origin at the profiles' configurations
+            (:func:`~bushing_pin.calibration.scanner_origin.from_calibration`), or ``None``.
     """
     settings = settings or ProfilerSettings.paper(sigma=5e-4)
     measured = Sphere(sphere.centre + rng.normal(size=3) * tracker_sigma, sphere.radius)
@@ -396,5 +401,6 @@ def simulate_hand_eye(
         )
         stations = stations_configurations(sel.stations)
     scan = simulate_artefact_scan(truth, sphere, scanner, stations[0], stations[1], settings, rng)
-    result = fit_scanner(model, scan, prior, HandEyeOptions(sigma=max(settings.sigma, 1e-12)))
+    options = HandEyeOptions(sigma=max(settings.sigma, 1e-12))
+    result = fit_scanner(model, scan, prior, options, origin_prior=None if origin is None else origin(stations[0]))
     return SimulatedHandEye(prior, scan, result, with_scanner(model, scanner, result.placement))

@@ -1,4 +1,4 @@
-"""Model selection by cross-validation, so that calibration never makes a robot worse (issue 11 items 4-5).
+"""Model selection by cross-validation, so that calibration never makes a robot worse.
 
 Candidate models of increasing size (:data:`DEFAULT_CANDIDATES`):
 
@@ -36,6 +36,7 @@ from bushing_pin.errors import BushingPinError, InvalidParameter
 
 RULES = ("one_se", "min")
 PRIOR_GRID = (0.1, 0.3, 1.0, 3.0, 10.0)  #: multiples of the expected joint errors tried by ``map``
+PRIOR_LIMITS = (1e-4, 1e4)  #: the grid widens (by its end ratio) until the optimum is inside it, within these
 
 
 @dataclass(frozen=True)
@@ -96,7 +97,8 @@ class Score:
         errors_m: ``(K_obs,)`` held-out error of every observation when its fold was held out (m).
         cv_rms_rad: orientation RMS (rad), pose data only.
         prior_scale: the chosen MAP strength (``map`` only).
-        curve: ``[(prior scale, cv_rms_m)]`` tried (``map`` only).
+        curve: ``[(prior scale, cv_rms_m)]`` tried (``map`` only), in increasing scale.
+        grid_note: how the prior's grid was widened, or that its optimum stayed at an end (``map`` only).
         failed_folds: folds whose fit did not converge (their errors still count).
     """
 
@@ -110,6 +112,7 @@ class Score:
     prior_scale: float | None = None
     curve: tuple[tuple[float, float], ...] = ()
     failed_folds: int = 0
+    grid_note: str = ""
 
     def to_dict(self) -> dict:
         """JSON-ready (SI)."""
@@ -126,6 +129,7 @@ class Score:
         if self.prior_scale is not None:
             out["prior_scale"] = self.prior_scale
             out["prior_curve"] = [{"scale": s, "cv_rms_m": r} for s, r in self.curve]
+            out["prior_grid_note"] = self.grid_note
         return out
 
 
@@ -182,7 +186,12 @@ class ModelSelection:
             lines.append(
                 f"{s.name:16s} {s.n_parameters:10d} {s.cv_rms_m * 1e3:10.4f} {s.cv_se_m * 1e3:8.4f}{rot}{extra}{mark}"
             )
-        return "\n".join([*lines, f"chosen: {self.chosen} ({self.why})", *(f"warning: {w}" for w in self.warnings)])
+        notes = [
+            f"{s.name}: {s.grid_note}" for s in self.scores if s.grid_note and not s.grid_note.startswith("the best")
+        ]
+        return "\n".join(
+            [*lines, *notes, f"chosen: {self.chosen} ({self.why})", *(f"warning: {w}" for w in self.warnings)]
+        )
 
 
 def folds_of(campaign: Campaign, k: int, seed: int = 0) -> np.ndarray:
@@ -245,6 +254,55 @@ def _score(name: str, n: int, err: np.ndarray, rot, fold_of: np.ndarray, k: int,
     )
 
 
+def _prior_search(
+    chain: Chain, campaign: Campaign, noise: Noise, cand: Candidate, base: FitOptions, fold_of: np.ndarray, k: int
+):
+    """The MAP prior strength with the smallest CV RMS: the grid widens until that optimum is inside it.
+
+    While the best strength is an end of the grid, the grid grows on that side by its end ratio (``x3.16``
+    for :data:`PRIOR_GRID`), within :data:`PRIOR_LIMITS`. Returns ``(scale, errors, rotation errors, failed
+    folds, curve, note)``; the note says how the grid was widened, or that the optimum stayed at an end.
+    """
+    tried: dict[float, tuple[float, np.ndarray, np.ndarray | None, int]] = {}
+
+    def score(scale: float) -> None:
+        err, rot, failed = _cv_errors(chain, campaign, noise, cand.options(base, scale), fold_of, k)
+        tried[scale] = (float(np.sqrt(np.mean(err**2))), err, rot, failed)
+
+    for scale in sorted(float(s) for s in cand.prior_grid):
+        score(scale)
+    grid = sorted(tried)
+    lo_ratio = grid[1] / grid[0] if len(grid) > 1 else 10.0
+    hi_ratio = grid[-1] / grid[-2] if len(grid) > 1 else 10.0
+    first = (grid[0], grid[-1])
+    while True:
+        grid = sorted(tried)
+        best = min(grid, key=lambda s: tried[s][0])
+        if best == grid[0] and grid[0] / lo_ratio >= PRIOR_LIMITS[0] * (1 - 1e-9):
+            score(grid[0] / lo_ratio)
+        elif best == grid[-1] and grid[-1] * hi_ratio <= PRIOR_LIMITS[1] * (1 + 1e-9):
+            score(grid[-1] * hi_ratio)
+        else:
+            break
+    grid = sorted(tried)
+    at_end = len(grid) > 1 and best in (grid[0], grid[-1])
+    if at_end:
+        note = (
+            f"the best prior (x{best:g}) is at the end of the grid widened to x{grid[0]:g} ... x{grid[-1]:g} "
+            f"(limits x{PRIOR_LIMITS[0]:g} ... x{PRIOR_LIMITS[1]:g}): the data do not bound it"
+        )
+    elif (grid[0], grid[-1]) != first:
+        note = (
+            f"prior grid widened from x{first[0]:g} ... x{first[1]:g} to x{grid[0]:g} ... x{grid[-1]:g}: "
+            f"its optimum x{best:g} is inside"
+        )
+    else:
+        note = f"optimum x{best:g} inside the grid x{grid[0]:g} ... x{grid[-1]:g}"
+    curve = tuple((s, tried[s][0]) for s in grid)
+    _, err, rot, failed = tried[best]
+    return best, err, rot, failed, curve, note
+
+
 def select_model(
     chain: Chain,
     campaign: Campaign,
@@ -284,19 +342,12 @@ def select_model(
     scores, fits = [], {}
     for cand in candidates:
         if cand.prior_grid:
-            curve: list[tuple[float, float]] = []  # (prior scale, CV RMS m)
-            best_prior: tuple[float, float, np.ndarray, np.ndarray | None, int] | None = None
-            for scale in cand.prior_grid:
-                err, rot, failed = _cv_errors(chain, campaign, noise, cand.options(base, scale), fold_of, k)
-                rms = float(np.sqrt(np.mean(err**2)))
-                curve.append((float(scale), rms))
-                if best_prior is None or rms < best_prior[0]:
-                    best_prior = (rms, scale, err, rot, failed)
-            assert best_prior is not None  # the grid is not empty
-            _, scale, err, rot, failed = best_prior
+            scale, err, rot, failed, curve, note = _prior_search(chain, campaign, noise, cand, base, fold_of, k)
             fit = identify(chain, campaign, noise, cand.options(base, scale))
             n = fit.base_indices.size
-            scores.append(_score(cand.name, n, err, rot, fold_of, k, failed, prior_scale=scale, curve=tuple(curve)))
+            scores.append(
+                _score(cand.name, n, err, rot, fold_of, k, failed, prior_scale=scale, curve=curve, grid_note=note)
+            )
         else:
             err, rot, failed = _cv_errors(chain, campaign, noise, cand.options(base), fold_of, k)
             fit = identify(chain, campaign, noise, cand.options(base))
@@ -328,6 +379,8 @@ def select_model(
                 f"{s.name} ({s.cv_rms_m * 1e3:.4f} mm): these data do not support all its parameters"
             )
     for s in scores:
+        if s.grid_note.startswith("the best prior"):
+            warnings.append(f"{s.name}: {s.grid_note}")
         if s.failed_folds:
             warnings.append(f"{s.name}: {s.failed_folds} of {k} fold fits did not converge")
     selection = ModelSelection(

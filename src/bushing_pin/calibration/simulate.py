@@ -1,4 +1,4 @@
-"""The "true robot" and simulated measurement campaigns (issue 4, items 2-3).
+"""The "true robot" and simulated measurement campaigns.
 
 A true robot is the nominal chain with every error parameter drawn from a
 zero-mean Gaussian with the given spreads (reproducible from a seed). It is

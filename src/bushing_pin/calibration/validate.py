@@ -1,4 +1,4 @@
-"""Held-out validation and the Cramer-Rao floor (issue 4 item 7; every measurement type: issue 11 item 5).
+"""Held-out validation and the Cramer-Rao floor.
 
 The calibrated model is compared with reference measurements at held-out
 configurations (the true robot in simulation, or a held-out measured campaign).

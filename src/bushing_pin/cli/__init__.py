@@ -14,6 +14,9 @@ One output discipline for every command (:func:`main`):
 * a user error (:class:`~bushing_pin.errors.BushingPinError`, an argument error,
   any ``OSError``) is one line ``bushing-pin CMD: error: ...`` on stderr and exit
   status 2, never a traceback;
+* an estimate that failed its own checks (:class:`~bushing_pin.errors.Untrustworthy`,
+  :mod:`bushing_pin.verdict`) is one line ``bushing-pin CMD: untrustworthy: ...`` and
+  exit status 3, nothing written;
 * Ctrl-C at any moment (even during the imports) is one line and exit status
   130, SIGTERM 143, SIGHUP 129: the handlers are installed before anything heavy
   is imported, and a second signal while cleaning up is ignored.
@@ -166,7 +169,7 @@ def _finish(parser: argparse.ArgumentParser) -> None:
         text = getattr(parser, attr)
         if text:
             setattr(parser, attr, plain(text))
-    parser.set_defaults(_prog=parser.prog)
+    parser.set_defaults(_prog=parser.prog, _parser=parser)
     for action in parser._actions:
         if action.help and action.help is not argparse.SUPPRESS:
             action.help = plain(action.help)
@@ -231,16 +234,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     if console:
         install_signal_handlers()
     try:
-        from bushing_pin.errors import BushingPinError
+        from bushing_pin.errors import BushingPinError, Untrustworthy
         from bushing_pin.io import Outputs
 
         try:
             parser = build_parser(only=command)
-            args = parser.parse_args(words)
+            args, extra = parser.parse_known_args(words)
+            if extra:  # named by the command that was given, with its usage (argparse names the top level)
+                getattr(args, "_parser", parser).error(f"unrecognized arguments: {' '.join(extra)}")
             prog = getattr(args, "_prog", PROG)
             with Outputs() as outputs:
                 args.outputs = outputs
                 return int(args.func(args) or 0)
+        except Untrustworthy as exc:  # an estimate that failed its own checks: refused, exit status 3
+            if console and _signalled:
+                return _interrupted(prog, _signalled)
+            print(f"{prog}: untrustworthy: {exc}", file=sys.stderr)
+            return 3
         except BushingPinError as exc:
             if console and _signalled:
                 return _interrupted(prog, _signalled)

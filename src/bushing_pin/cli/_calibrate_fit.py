@@ -8,29 +8,18 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
 
-import numpy as np
 from tqdm import tqdm
 
-from bushing_pin.calibration.csvio import (
-    read_campaign,
-    read_measured_campaign,
-)
-from bushing_pin.calibration.export import calibrated_urdf
-from bushing_pin.calibration.gross import GROSS_SIGMAS, MAX_GROSS_FRACTION, GrossErrors, screen_gross_errors
-from bushing_pin.calibration.identify import FitOptions, identify
-from bushing_pin.calibration.validate import held_out_errors, validate
+from bushing_pin.calibration.gross import GROSS_SIGMAS, GrossErrors
 from bushing_pin.cli._args import (
     check_outputs,
     commit_outputs,
 )
-from bushing_pin.cli._calibrate_landing import (
-    chain_from_args,
-    fixed_from_args,
-    noise_from_args,
-)
-from bushing_pin.errors import CalibrationRefused, InvalidParameter
+from bushing_pin.cli._reading import campaign_options
+from bushing_pin.commission.calibration import gross_errors_report, refuse_if_worse_on_campaign
+from bushing_pin.description import default_urdf_path
+from bushing_pin.errors import InvalidParameter
 from bushing_pin.io import atomic_write_bytes, atomic_write_json, atomic_write_text
 
 #: Documented maxima: they keep memory and time bounded (a 100,000-pose campaign is a 15 MB CSV).
@@ -45,95 +34,43 @@ def run_fit(args: argparse.Namespace) -> int:
         raise InvalidParameter("--plot needs --held-out (held-out errors) or --cv (cross-validated errors)")
     if (args.candidate or args.map) and args.cv is None:
         raise InvalidParameter("--candidate and --map need --cv K (the candidates are compared by cross-validation)")
-    _, urdf_path, chain = chain_from_args(args)
-    fixed = fixed_from_args(args)
-    if args.joints is not None:
-        from bushing_pin.calibration.join import join_campaign
+    from bushing_pin.commission.calibration import fit_campaign
 
-        parsed = join_campaign(
-            args.measurements,
-            args.joints,
-            chain,
-            key=args.join,
-            tolerance=args.join_tolerance,
-            units=args.units,
-            fixed=fixed,
-        )
-    else:
-        parsed = read_campaign(args.measurements, chain, units=args.units, fixed=fixed)
-    campaign = parsed.measured(args.measurements)
-    noise = noise_from_args(args)
-    gross = screen_gross_errors(chain, campaign, noise)  # None for distances (not screened)
-    gross_report = None if gross is None else _gross_report(gross, campaign, parsed.lines)
-    if gross is not None and gross.dropped:
-        campaign = campaign.subset(gross.kept)
-    options = FitOptions(loss=args.loss, f_scale=args.f_scale)
-    selection = None
-    if args.cv is not None:
-        from bushing_pin.calibration.selection import DEFAULT_CANDIDATES, MAP_CANDIDATE, parse_candidate, select_model
-
-        candidates = [*DEFAULT_CANDIDATES, *(parse_candidate(t) for t in args.candidate)]
-        candidates += [MAP_CANDIDATE] if args.map else []
-        with tqdm(
-            total=len(candidates), desc="cross-validating", unit="model", file=sys.stderr, disable=args.no_progress
-        ) as bar:
-            selection, result = select_model(
-                chain,
-                campaign,
-                noise,
-                k=args.cv,
-                candidates=candidates,
-                options=options,
-                rule=args.cv_rule,
-                progress=bar.update,
-            )
-    else:
-        result = identify(chain, campaign, noise, options)
-    from bushing_pin.calibration.diagnosis import rank_report
-
-    ranks = rank_report(chain, result, campaign)
-    report = {
-        "campaign": {
-            "file": str(args.measurements),
-            **campaign.to_dict(),
-            "held_joints": list(parsed.held_joints),
-            "ignored_columns": list(parsed.ignored_columns),
-        },
-        **result.to_dict(),
-        "identifiability_at_estimate": ranks.to_dict(),
-    }
-    if gross_report is not None:
-        report["gross_errors"] = gross_report
-    if selection is not None:
-        report["model_selection"] = selection.to_dict()
-    validation = png = None
-    nominal = identify(
-        chain,
-        campaign,
-        noise,
-        FitOptions(
-            loss=args.loss,
-            f_scale=args.f_scale,
-            groups=("base", "tool"),
-            raise_on_failure=False,
-            refit_inliers=False,
-        ),
+    urdf_path = args.urdf if getattr(args, "urdf", None) is not None else default_urdf_path()
+    options = campaign_options(
+        args,
+        cv_rule=args.cv_rule,
+        candidates=tuple(args.candidate),
+        map=args.map,
+        loss=args.loss,
+        f_scale=args.f_scale,
+        root_link=args.root_link,
     )
-    _refuse_if_worse_on_campaign(chain, result, nominal, campaign)
-    if args.held_out is not None:
-        reference = read_measured_campaign(args.held_out, chain, units=args.units, fixed=fixed)
-        validation = validate(chain, result, campaign, reference, nominal=nominal)
-        if validation.rms_calibrated > validation.rms_nominal:
-            raise CalibrationRefused(
-                f"calibration refused, nothing written: it predicts {args.held_out.name} worse (RMS "
-                f"{validation.rms_calibrated * 1e3:.4g} mm) than the nominal model with its frames fitted "
-                f"({validation.rms_nominal * 1e3:.4g} mm); check both files (joints, units, gross errors)"
-            )
-        report["validation"] = {
-            "file": str(args.held_out),
-            "nominal_model": "nominal joints, base frame and markers fitted",
-            **validation.to_dict(),
-        }
+    n_candidates = None
+    if args.cv is not None:
+        from bushing_pin.calibration.selection import DEFAULT_CANDIDATES
+
+        n_candidates = len(DEFAULT_CANDIDATES) + len(args.candidate) + int(args.map)
+    with tqdm(
+        total=n_candidates,
+        desc="cross-validating",
+        unit="model",
+        file=sys.stderr,
+        disable=args.no_progress or args.cv is None,
+    ) as bar:
+        fit = fit_campaign(
+            args.measurements,
+            urdf_path,
+            options,
+            held_out=args.held_out,
+            progress=bar.update,
+            held_out_units=args.held_out_units,
+            accept_suspect=args.accept_suspect,
+        )
+    parsed, campaign, result, selection, gross = fit.parsed, fit.campaign, fit.result, fit.selection, fit.gross
+    validation, report = fit.validation, fit.report
+    gross_report, ranks = report.get("gross_errors"), fit.ranks
+    png = None
     if args.plot is not None:
         from bushing_pin.calibration.plots import cv_plot_png, error_plot_png
 
@@ -151,14 +88,9 @@ def run_fit(args: argparse.Namespace) -> int:
         report["plot"] = str(args.plot)
     urdf = None
     if args.output is not None:
-        urdf = calibrated_urdf(
-            Path(urdf_path).read_text(encoding="utf-8"),
-            chain,
-            result.layout,
-            result.x,
-            args.root_link,
-            comment=f"calibrated by bushing-pin calibrate fit from {args.measurements.name}"
-            + (f", model {selection.chosen} chosen by {selection.folds}-fold cross-validation" if selection else ""),
+        urdf = fit.urdf(
+            f"calibrated by bushing-pin calibrate fit from {args.measurements.name}"
+            + (f", model {selection.chosen} chosen by {selection.folds}-fold cross-validation" if selection else "")
         )
         report["calibrated_urdf"] = str(args.output)
     # everything is computed: write
@@ -184,6 +116,7 @@ def run_fit(args: argparse.Namespace) -> int:
     if selection is not None:
         print(selection.table())
     _print_fit(result, validation, args)
+    _print_noise_and_before(fit)
     print(ranks.summary())
     for w in result.correlations():
         print(f"warning: estimates {w['a']} and {w['b']} are correlated (rho {w['rho']:+.3f})")
@@ -198,8 +131,8 @@ def _print_fit(result, validation, args) -> None:
     print(result.identifiability.summary())
     print(
         f"solver: {'converged' if c.success else 'NOT converged'} ({c.message}); {c.nfev} evaluations, "
-        f"{c.seconds * 1e3:.1f} ms; RMS residual {result.rms_before * 1e3:.4f} -> {result.rms_after * 1e3:.4f} mm; "
-        f"variance factor {result.variance_factor:.3f}; {len(result.outliers)} outliers flagged"
+        f"{c.seconds * 1e3:.1f} ms; variance factor {result.variance_factor:.3f}; "
+        f"{len(result.outliers)} outliers flagged"
     )
     print(f"{'parameter':45s} {'value':>12s} {'std error':>12s}")
     for i, se in zip(result.base_indices, result.std_errors):
@@ -230,58 +163,32 @@ def _print_fit(result, validation, args) -> None:
                 )
 
 
-def _refuse_if_worse_on_campaign(chain, result, nominal, campaign) -> None:
-    """:class:`CalibrationRefused` when the calibration fits its own campaign worse than the frames-only fit.
-
-    Both are judged on the calibration's inliers (all measurements if it flagged every one); the full model
-    contains the frames-only one, so a converged fit is never worse there (1e-6 relative: solver tolerance).
-    """
-    if not result.convergence.success:
-        raise CalibrationRefused(
-            f"calibration refused, nothing written: the solver did not converge ({result.convergence.message})"
+def _print_noise_and_before(fit) -> None:
+    """The noise used (stated or estimated), the honest before/after, and the warnings."""
+    n, ba = fit.noise, fit.before_after
+    rot = f", {n['sigma_rot_rad'] * 1e3:.3g} mrad" if n.get("sigma_rot_rad") is not None else ""
+    est = n["estimate"]
+    if n["source"] == "stated":
+        print(
+            f"noise: stated {n['sigma_m'] * 1e3:.3g} mm{rot} per axis "
+            f"(the residuals show {est['sigma_m'] * 1e3:.3g} mm)"
         )
-    e_cal, _ = held_out_errors(chain, result.layout, result.x, campaign)
-    e_nom, _ = held_out_errors(chain, nominal.layout, nominal.x, campaign)
-    rows = np.setdiff1d(np.arange(campaign.n_measurements), np.array(result.outliers, dtype=int))
-    rows = rows if rows.size else np.arange(campaign.n_measurements)
-    rms_cal, rms_nom = (float(np.sqrt(np.mean(e[rows] ** 2))) for e in (e_cal, e_nom))
-    if rms_cal > rms_nom * (1 + 1e-6) + 1e-12:
-        raise CalibrationRefused(
-            f"calibration refused, nothing written: it fits its own campaign worse (RMS {rms_cal * 1e3:.4g} mm over "
-            f"{rows.size} measurements) than the nominal model with its frames fitted ({rms_nom * 1e3:.4g} mm)"
+    else:
+        print(
+            f"noise: {n['source']} from the residuals (robust, {est['n']} measurements): {n['sigma_m'] * 1e3:.3g} mm"
+            f"{rot} per axis (state it with --sigma)"
         )
+    print(
+        f"RMS error over the {ba['n']} measurements: nominal model with its frames fitted "
+        f"{ba['nominal_frames_fitted_rms_m'] * 1e3:.4f} mm -> calibrated {ba['calibrated_rms_m'] * 1e3:.4f} mm"
+    )
+    for w in fit.warnings:
+        print(f"warning: {w}")
 
 
-def _gross_report(gross: GrossErrors, campaign, lines: tuple[int, ...]) -> dict:
-    """The ``gross_errors`` key of the report: method, threshold and every dropped measurement (SI)."""
-
-    def where(k: int) -> dict:
-        return {"line": lines[k]} if lines else {"measurement": k}
-
-    def configuration(c: int) -> str:
-        k = int(np.flatnonzero(campaign.config == c)[0])
-        return f"line {lines[k]}" if lines else f"configuration {c}"
-
-    dropped = []
-    for i, k in enumerate(gross.dropped):
-        dropped.append(
-            {
-                **where(k),
-                "marker": campaign.markers[campaign.marker[k]],
-                "residual_m": gross.residual_m[i],
-                "sigmas": gross.sigmas[i],
-                "why": gross.why(i, configuration),
-            }
-        )
-    return {
-        "method": "LMedS frames registration, graduated Cauchy fit of the full model, reweighted least squares",
-        "screened": gross.n,
-        "threshold_sigmas": GROSS_SIGMAS,
-        "threshold_m": gross.threshold_m,
-        "scale_sigmas": gross.scale,
-        "max_fraction": MAX_GROSS_FRACTION,
-        "dropped": dropped,
-    }
+#: Moved to the library (:mod:`bushing_pin.commission.calibration`); the old names stay for callers.
+_refuse_if_worse_on_campaign = refuse_if_worse_on_campaign
+_gross_report = gross_errors_report
 
 
 def _print_gross(gross: GrossErrors, n: int, report: dict | None, shown: int = 20) -> None:

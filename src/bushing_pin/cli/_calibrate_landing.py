@@ -124,7 +124,11 @@ def run_landing(args: argparse.Namespace) -> int:
         source = {"simulated": True, "seed": args.seed, "measurement": args.measurement, "poses": args.poses}
     else:
         truth = Manipulator.from_urdf(args.true_urdf)
-        campaign = read_measured_campaign(args.campaign, chain, units=args.units)
+        from bushing_pin.cli._reading import convention_from_args
+
+        campaign = read_measured_campaign(
+            args.campaign, chain, units=args.units, fixed=fixed_from_args(args), convention=convention_from_args(args)
+        )
         source = {"simulated": False, "campaign": str(args.campaign), "true_urdf": str(args.true_urdf)}
     source["markers"] = list(chain.marker_names)
     result = identify(chain, campaign, noise)

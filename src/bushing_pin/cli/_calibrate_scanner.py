@@ -22,6 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from bushing_pin.cli._args import angle, check_outputs, commit_outputs, int_at_least, length, pos_length, seed
+from bushing_pin.cli._calibrate_flange import add_flange_options
 
 
 class _MountError(argparse.Action):
@@ -54,9 +55,9 @@ def _common(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--scanner",
-        choices=("lower_scanner", "upper_scanner"),
         default="lower_scanner",
-        help="the scanner frame to calibrate (default lower_scanner)",
+        metavar="FRAME",
+        help="the scanner frame to calibrate, any frame of the URDF (default lower_scanner)",
     )
     p.add_argument(
         "--noise", type=pos_length, default=5e-4, help="profiler range noise, 1 sigma along the ray (default 0.5mm)"
@@ -99,7 +100,6 @@ def register_scanner(csub: argparse._SubParsersAction, parser_class: type) -> No
 
     pl = ssub.add_parser(
         "stations",
-        aliases=["plan"],  # deprecated name (README until issue 14): "plan" is the replacement workflow's
         help="choose the stations (D-optimal) and write their joints",
         description="Stations from which the model sweeps the scanner across the sphere; the chosen ones' joints.",
         epilog=EXAMPLES,
@@ -107,6 +107,9 @@ def register_scanner(csub: argparse._SubParsersAction, parser_class: type) -> No
     )
     _common(pl)
     _station_options(pl)
+    from bushing_pin.cli.calibrate import SCENE_HELP
+
+    pl.add_argument("--scene", type=Path, default=None, help=SCENE_HELP.replace("configurations", "stations"))
     pl.add_argument("-o", "--output", type=Path, required=True, help="joints CSV to write (one row per profile)")
     pl.add_argument("--json", action="store_true", help="print the selection as JSON (SI)")
     pl.set_defaults(func=run_stations)
@@ -147,10 +150,18 @@ def register_scanner(csub: argparse._SubParsersAction, parser_class: type) -> No
     )
     _common(f)
     f.add_argument("profiles", type=Path, help="profiles (.csv or .ply: x,y,z in the scanner frame, profile)")
-    f.add_argument("--joints", type=Path, required=True, help="joints CSV (one row per profile)")
+    add_flange_options(f)
     f.add_argument("--artefact", type=Path, default=None, help="the tracker's measurement (.json, from simulate)")
     f.add_argument("-o", "--output", type=Path, default=None, help="URDF to write with the identified scanner joint")
     f.add_argument("--report", type=Path, default=None, help="JSON report to write (SI)")
+    f.add_argument(
+        "--origin-prior",
+        type=Path,
+        default=None,
+        metavar="REPORT",
+        help="calibrate fit's --report of a campaign that measured the scanner's reflector (with --joints, --urdf "
+        "the calibrated URDF): its estimate and covariance of the scanner's origin become a prior",
+    )
     f.add_argument("--json", action="store_true", help="print the report as JSON (SI)")
     f.set_defaults(func=run_fit)
 
@@ -205,10 +216,18 @@ def _selection(args, model, prior):
 
     settings = ProfilerSettings.paper(sigma=args.noise)
     cands = station_candidates(model, prior.artefact, args.scanner, StationSettings(n_profiles=args.profiles))
+    where = "within the joint limits"
+    if getattr(args, "scene", None) is not None:  # every profile of a station collision-free in the hall
+        from bushing_pin.scene import load_scene
+        from bushing_pin.workflow.admissible import collision_free
+
+        scene = load_scene(args.scene)
+        cands = [c for c in cands if collision_free(model, scene, c.Q).all()]
+        where += f" and collision-free in {args.scene}"
     if len(cands) < args.stations:
         raise DegenerateInput(
-            f"only {len(cands)} stations see the sphere at {prior.artefact.centre.tolist()} m within the joint "
-            f"limits; --stations {args.stations} needs more (move the stand nearer the arm)"
+            f"only {len(cands)} stations see the sphere at {prior.artefact.centre.tolist()} m {where}; "
+            f"--stations {args.stations} needs more (move the stand nearer the arm)"
         )
     return select_stations(model, cands, args.stations, prior, settings, args.scanner), settings
 
@@ -308,82 +327,15 @@ def run_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _read_scan(args, model):
-    from bushing_pin.calibration.chain import Chain
-    from bushing_pin.calibration.csvio import read_campaign
-    from bushing_pin.calibration.scanner import ArtefactScan
-    from bushing_pin.errors import MalformedFile
-    from bushing_pin.scan.ply import read_cloud
-
-    cloud = read_cloud(args.profiles)
-    profile = cloud.profile
-    if profile is None:
-        raise MalformedFile(f"{args.profiles}: no 'profile' column/property: every return needs its profile index")
-    parsed = read_campaign(args.joints, Chain.from_manipulator(model, [args.scanner]))
-    Q = parsed.read_configurations
-    if profile.min() < 0 or profile.max() >= len(Q):
-        raise MalformedFile(
-            f"{args.profiles}: profile indices {profile.min()}..{profile.max()} but {args.joints} has "
-            f"{len(Q)} rows (row k = profile k)"
-        )
-    r = np.linalg.norm(cloud.points, axis=1)
-    if np.any(r <= 0):
-        raise MalformedFile(f"{args.profiles}: point {int(np.argmin(r))} is at the scanner's origin (no range)")
-    sweep = model.joint_index("boom_translation")
-    others = np.round(np.delete(Q, sweep, axis=1), 9)  # a station: every joint but the sweep held
-    _, station = np.unique(others, axis=0, return_inverse=True)
-    return ArtefactScan(args.scanner, Q, station.reshape(-1), profile, cloud.points / r[:, None], r)
-
-
 def run_fit(args: argparse.Namespace) -> int:
-    """Fit the hand-eye, write the URDF and the report."""
-    from bushing_pin.calibration.scanner import HandEyeOptions, fit_scanner
-    from bushing_pin.calibration.scanner_stations import scanner_urdf
-    from bushing_pin.io import atomic_write_json, atomic_write_text
+    """``calibrate scanner fit``: the flange-pose path or the joints/URDF path."""
+    if args.flange_poses is not None:
+        from bushing_pin.cli._calibrate_flange import run_flange_fit
+        from bushing_pin.errors import InvalidParameter
 
-    check_outputs([("-o", args.output, (".urdf",)), ("--report", args.report, (".json",))])
-    model = _model(args)
-    prior = _prior(args, read_file=True)
-    scan = _read_scan(args, model)
-    result = fit_scanner(model, scan, prior, HandEyeOptions(sigma=args.noise))
-    report = {
-        "profiles": str(args.profiles),
-        "joints": str(args.joints),
-        "model": str(args.urdf) if args.urdf else "committed URDF",
-        "scan": scan.summary(),
-        "artefact_measured": prior.to_dict(),
-        **result.to_dict(),
-    }
-    if args.output is not None:
-        if model.urdf_xml is None:  # pragma: no cover - every URDF read from a file has its text
-            raise AssertionError("model without URDF text")
-        text = scanner_urdf(
-            model.urdf_xml,
-            model,
-            args.scanner,
-            result.placement,
-            comment=f"{args.scanner} placed by bushing-pin calibrate scanner fit from {args.profiles.name}",
-        )
-        atomic_write_text(args.output, text)
-        report["output"] = str(args.output)
-    if args.report is not None:
-        atomic_write_json(args.report, report)
-    commit_outputs()  # every file or none, before anything says so
-    if args.json:
-        print(json.dumps(report, indent=2))
-        return 0
-    names = ("tx", "ty", "tz", "rx", "ry", "rz")
-    print(
-        f"{scan.n_stations} stations, {scan.n_profiles} profiles, {result.n_returns} returns kept "
-        f"({result.n_grazing} grazing, {result.n_outliers} outliers dropped); RMS range residual "
-        f"{result.rms_range * 1e3:.4f} mm, variance factor {result.variance_factor:.3f}; {result.nfev} evaluations"
-    )
-    print(result.identifiability.summary())
-    print(f"{'correction':12s} {'value':>10s} {'std error':>10s}")
-    for i, (n, v, se) in enumerate(zip(names, result.psi, result.std_errors)):
-        unit = "mm" if i < 3 else "mrad"
-        print(f"{n:12s} {v * 1e3:10.4f} {se * 1e3:10.4f} {unit}")
-    for path in (args.output, args.report):
-        if path is not None:
-            print(f"wrote {path}")
-    return 0
+        if args.origin_prior is not None:
+            raise InvalidParameter("--origin-prior needs --joints and the calibrated --urdf (its chain at the joints)")
+        return run_flange_fit(args)
+    from bushing_pin.cli._calibrate_joints import run_joints_fit
+
+    return run_joints_fit(args, _model(args), _prior)

@@ -138,7 +138,18 @@ def run_simulate(args: argparse.Namespace) -> int:
 def run_poses(args: argparse.Namespace) -> int:
     """Choose poses (:func:`bushing_pin.calibration.pose_study.study_poses`), write them, print the comparison."""
     check_outputs([("-o", args.output, (".csv",))])
-    model, _, chain = chain_from_args(args)
+    model, path, chain = chain_from_args(args)
+    admissible = None
+    if args.scene is not None:  # configurations the robot can take in the hall (joint values, any root frame)
+        from bushing_pin.model import Manipulator
+        from bushing_pin.scene import load_scene
+        from bushing_pin.workflow.admissible import collision_free
+
+        arm, scene = Manipulator.from_urdf(path), load_scene(args.scene)
+
+        def admissible(Q):
+            return collision_free(arm, scene, Q)
+
     with LazyBar(args.no_progress, total=args.n, desc=f"selecting ({args.index})", unit="pose") as bar:
         study = study_poses(
             chain,
@@ -150,15 +161,17 @@ def run_poses(args: argparse.Namespace) -> int:
             index=args.index,
             rng=args.seed,
             progress=bar.update,
+            admissible=admissible,
         )
     out = study.to_dict()
+    out["scene"] = None if args.scene is None else str(args.scene)
     if args.output is not None:
         Q = study.chosen_configurations
         what = (
             f"{len(Q)} configurations of {args.n} chosen distance pairs ({args.index})"
             if args.measurement == "distance"
             else f"{args.n} configurations chosen by {args.index} from {len(study.Q)} candidates"
-        )
+        ) + ("" if args.scene is None else f", collision-free in {args.scene}")
         write_configurations(args.output, model, Q, comment=what)
         out["output"] = str(args.output)
     commit_outputs()  # written before anything says so

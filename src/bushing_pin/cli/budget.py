@@ -25,6 +25,8 @@ EXAMPLES = """examples:
   bushing-pin budget --trials 1000 --workers 2        # Monte Carlo check of the 95 % regions and the sigmas
   bushing-pin budget --profiler-noise 1mm --clearance 0.5mm --confidence 99.9%
   bushing-pin budget --scene hall.yaml                # the scene's bushing (hole_clearance) in the tracker frame
+  bushing-pin budget --trials 10000 --scheduler tcp://10.0.0.5:8786   # the Monte Carlo on a Dask cluster
+  bushing-pin budget sweep --profiler-noise 0.1mm:1mm:5 --clearance 0.5mm,1mm,2mm   # a design study
 
 The JSON's "budget" holds each term's RMS 3-D error per hook at the hook-up (m) and every station,
 "p_hit" the probability per hook, "decision" GO or NO-GO, "reduce_first" the term to reduce first.
@@ -129,12 +131,34 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--png", type=Path, default=None, help="write the bar chart (PNG)")
     p.add_argument("--report", type=Path, default=None, help="write the JSON report to this file")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument(
+        "--record",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="recompute the budget of a commissioning (`bushing-pin commission -o DIR`) from its record.json, "
+        "e.g. with another --clearance or --confidence (its inputs must be unchanged: SHA-256)",
+    )
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run the Monte Carlo on the Dask cluster of this scheduler (tcp://HOST:8786; needs bushing-pin[cluster])",
+    )
     p.set_defaults(func=run)
+    from bushing_pin.cli._budget_sweep import add_parser
+
+    actions = p.add_subparsers(dest="budget_command", metavar="ACTION", parser_class=type(p), required=False)
+    add_parser(actions, type(p))
 
 
 def run(args: argparse.Namespace) -> int:
     """Budget, optional Monte Carlo, print, write; exit status 1 on NO-GO."""
     check_outputs([("--png", args.png, (".png",)), ("--report", args.report, (".json",))])
+    if args.record is not None:  # the budget of a measured commissioning, not a simulated one
+        from bushing_pin.cli.commission import run_budget_record
+
+        return run_budget_record(args)
     from bushing_pin.budget import (
         CommissioningSettings,
         budget_of,
@@ -161,10 +185,23 @@ def run(args: argparse.Namespace) -> int:
     report = {"seed": args.seed, "settings": settings.to_dict(), **budget.to_dict()}
     validation = None
     if args.trials:
-        with LazyBar(args.no_progress, total=args.trials, desc="Monte Carlo", unit="trial") as bar:
-            mc = monte_carlo(
-                args.trials, settings, urdf=args.urdf, scene=args.scene, workers=args.workers, progress=bar.update
-            )
+        from bushing_pin.budget.parallel import dask_client
+
+        client = dask_client(args.scheduler) if args.scheduler else None
+        try:
+            with LazyBar(args.no_progress, total=args.trials, desc="Monte Carlo", unit="trial") as bar:
+                mc = monte_carlo(
+                    args.trials,
+                    settings,
+                    urdf=args.urdf,
+                    scene=args.scene,
+                    workers=args.workers,
+                    progress=bar.update,
+                    executor=client,
+                )
+        finally:
+            if client is not None:
+                client.close()
         expected = pooled_budget(world_sources(prepared, range(args.worlds)), budget.clearance, args.confidence)
         validation = validate(expected, mc)
         report["monte_carlo"] = {

@@ -13,9 +13,7 @@ import argparse
 import re
 from pathlib import Path
 
-from bushing_pin.calibration.csvio import (
-    UNITS,
-)
+from bushing_pin.calibration.csvio import UNITS as CAMPAIGN_UNITS
 from bushing_pin.calibration.export import ROOT_LINK
 from bushing_pin.calibration.identify import LOSSES
 from bushing_pin.calibration.params import MEASUREMENTS
@@ -37,6 +35,7 @@ from bushing_pin.cli._calibrate_landing import (
 )
 from bushing_pin.cli._calibrate_simulate import run_poses, run_simulate
 from bushing_pin.cli._common import add_urdf_option
+from bushing_pin.cli._reading import EXPORT_EXAMPLES, add_reading_options
 
 #: Documented maxima: they keep memory and time bounded (a 100,000-pose campaign is a 15 MB CSV).
 MAX_POSES = 100_000
@@ -62,7 +61,8 @@ def xml_name(text: str) -> str:
     return text
 
 
-EXAMPLES = """examples:
+EXAMPLES = (
+    """examples:
   bushing-pin calibrate simulate --measurement position --poses 50 --seed 1 -o campaign.csv \\
       --held-out held_out.csv --true-urdf true.urdf --truth truth.json
   bushing-pin calibrate fit campaign.csv -o calibrated.urdf --report report.json \\
@@ -81,37 +81,48 @@ the scanner's hand-eye (its placement from scans of a tracker-measured sphere):
       --artefact sphere.json
   bushing-pin calibrate scanner fit p.csv --joints j.csv --artefact sphere.json --urdf calibrated.urdf -o cal2.urdf
 """
+    + "\n"  # a block of its own: it reads a controller's file, not one the examples above write
+    + EXPORT_EXAMPLES
+)
 
 
-def _common(p: argparse.ArgumentParser) -> None:
+#: ``--scene`` of the commands that plan what a real campaign executes (calibrate poses, scanner stations).
+SCENE_HELP = (
+    "scene YAML (m, in its reference frame; `bushing-pin info --scene` prints the packaged one): keep only "
+    "configurations at least 5 mm from the hall, the installed bushing and the robot itself (default: no "
+    "hall, every configuration within the joint limits)"
+)
+
+
+def _common(p: argparse.ArgumentParser, estimated: bool = False) -> None:
+    """``--urdf``, the markers, the noise (``estimated``: by default from the data) and ``--no-progress``."""
     add_urdf_option(p)
     add_marker_options(p)
     p.add_argument(
         "--sigma",
         type=pos_length,
-        default=5e-5,
-        help="position noise per axis and distance noise, m or with a unit (default 5e-5 = 0.05mm)",
+        default=None if estimated else 5e-5,
+        help="position noise per axis and distance noise, m or with a unit ("
+        + (
+            "default: estimated from the campaign's residuals, robustly, and reported; a stated sigma that the "
+            "residuals contradict is a warning naming the likely one)"
+            if estimated
+            else "default 5e-5 = 0.05mm)"
+        ),
     )
     p.add_argument(
         "--sigma-rot",
         type=pos_angle,
-        default=1e-4,
-        help="orientation noise per axis for pose data, rad or with a unit (default 1e-4 = 0.1mrad)",
+        default=None if estimated else 1e-4,
+        help="orientation noise per axis for pose data, rad or with a unit ("
+        + ("default: estimated like --sigma)" if estimated else "default 1e-4 = 0.1mrad)"),
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
 
 
 def _reading(p: argparse.ArgumentParser) -> None:
-    """Options of commands that read campaign files."""
-    p.add_argument(
-        "--units", choices=tuple(UNITS), default="m", help="unit of positions and distances in the CSV (default m)"
-    )
-    p.add_argument(
-        "--fixed-joints",
-        default=None,
-        metavar="J=V,... | FILE.yaml",
-        help="values (m, rad) of joints the CSV has no column for (default: the neutral configuration)",
-    )
+    """Options of commands that read campaign files (:mod:`bushing_pin.cli._reading`, shared with commission)."""
+    add_reading_options(p)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -209,6 +220,19 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="held-out measurement CSV to validate against (points, or distances for distance data)",
     )
     f.add_argument(
+        "--held-out-units",
+        choices=tuple(CAMPAIGN_UNITS),
+        default=None,
+        help="unit of positions and distances in the held-out CSV (default: the unit its header states, "
+        "'# units: mm', else m; --units applies to the campaign only)",
+    )
+    f.add_argument(
+        "--accept-suspect",
+        action="store_true",
+        help="a failed self-check (a campaign that looks like another unit, variance factor, standard errors, "
+        "residual structure) warns and goes into the report instead of refusing (exit 3)",
+    )
+    f.add_argument(
         "--plot",
         type=Path,
         default=None,
@@ -260,7 +284,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help=f"name of the measurement-frame root link (default {ROOT_LINK})",
     )
     f.add_argument("--json", action="store_true", help="print the report as JSON (SI)")
-    _common(f)
+    _common(f, estimated=True)
     _reading(f)
     f.set_defaults(func=run_fit)
 
@@ -291,6 +315,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     q.add_argument("--seed", type=seed, default=0, help="seed of the candidates")
     q.add_argument("-o", "--output", type=Path, default=None, help="CSV of the chosen configurations")
     q.add_argument("--json", action="store_true", help="print JSON (SI)")
+    q.add_argument("--scene", type=Path, default=None, help=SCENE_HELP)
     _common(q)
     q.set_defaults(func=run_poses)
 

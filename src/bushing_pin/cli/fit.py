@@ -1,4 +1,4 @@
-"""``bushing-pin fit``: fit a cylinder to a point cloud file (PLY or CSV, metres).
+"""``bushing-pin fit``: fit a cylinder to a point cloud file (PLY, CSV or PCD; metres, or ``--units``).
 
 For a cloud from a real scanner: robust geometric least squares on the radial
 residual (MAD trimming). When the file carries ray directions (``vx vy vz``)
@@ -7,23 +7,31 @@ a laser profiler's range noise); ``--viewpoint X Y Z`` derives them from the sen
 cloud's frame) for a cloud that has none, e.g. a PCD's VIEWPOINT; ``--no-rays`` ignores them. Points
 whose ray meets the surface from inside (an inner wall seen through an opening) are dropped in the
 ray-aware fit and counted.
+
+The fit checks itself before it answers (standard errors against the radius, residual structure
+per profile and arc sector, the variance factor against ``--noise``, the radius against the scene's
+bushing for a unit slip): a failed check is one line and exit status 3, nothing written;
+``--accept-suspect`` turns it into a warning and puts the verdict in the JSON.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from bushing_pin.cli._args import check_outputs, commit_outputs, finite_float, format_q, input_file
+from bushing_pin.cli._args import check_outputs, commit_outputs, finite_float, format_q, input_file, pos_length
 from bushing_pin.cli._common import add_model_options, load_belief
 from bushing_pin.io import atomic_write_bytes, atomic_write_json, report_path
+from bushing_pin.magnitude import LENGTH_UNITS, unit_check
 from bushing_pin.scan.cylinder import fit_cylinder
 from bushing_pin.scan.plots import render_fit_png
 from bushing_pin.scan.ply import read_cloud
 from bushing_pin.scan.target import aim_hooks
+from bushing_pin.verdict import Verdict, judge
 
 EXAMPLES = """examples:
   bushing-pin scan --out cloud.ply --out cloud.csv && bushing-pin fit cloud.ply
@@ -31,6 +39,7 @@ EXAMPLES = """examples:
   bushing-pin fit cloud.ply --plot fit.png --out fit.json --trim 3
   bushing-pin fit cloud.ply --hook-target       # aim both hooks (add --urdf calibrated.urdf, --scene hall.yaml)
   bushing-pin fit cloud.csv --incidence-exponent 1
+  bushing-pin fit cloud.ply --units m --accept-suspect   # --units mm: a cloud in mm; --noise 0.2mm: check it
 
 a real scan without rays, sensor at the origin of its frame (e.g. a PCD from PCL):
   bushing-pin fit mug.pcd --viewpoint 0 0 0 --incidence-exponent 1
@@ -64,6 +73,24 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=3.5,
         help="outlier threshold in robust standard deviations of the residual (default 3.5, in [2, 100])",
     )
+    p.add_argument(
+        "--units",
+        choices=tuple(LENGTH_UNITS),
+        default="m",
+        help="unit of the coordinates in the cloud file and of --viewpoint (default m)",
+    )
+    p.add_argument(
+        "--noise",
+        type=pos_length,
+        default=None,
+        metavar="SIGMA",
+        help="the sensor's noise (m at normal incidence, units accepted: 0.5mm): checks the residuals against it",
+    )
+    p.add_argument(
+        "--accept-suspect",
+        action="store_true",
+        help="answer even when a self-check fails (a loud warning; the verdict is in the JSON) instead of exit 3",
+    )
     p.add_argument("--no-rays", action="store_true", help="ignore ray directions in the file (fit rho - R)")
     p.add_argument("--plain", action="store_true", help="no outlier rejection (plain least squares)")
     p.add_argument(
@@ -72,7 +99,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         nargs=3,
         metavar=("X", "Y", "Z"),
         default=None,
-        help="sensor origin (m, frame of the cloud): rays from it to each point, for a ray-aware fit",
+        help="sensor origin (in --units, frame of the cloud): rays from it to each point, for a ray-aware fit",
     )
     p.add_argument(
         "--incidence-exponent",
@@ -97,19 +124,40 @@ def run(args: argparse.Namespace) -> int:
     """Read, fit, report; returns the exit status."""
     check_outputs([("--out", args.out, (".json",)), ("--plot", args.plot, (".png",))])
     cloud = read_cloud(args.cloud)
+    unit = LENGTH_UNITS[args.units]
+    points = cloud.points if unit == 1.0 else cloud.points * unit
     rays = None if args.no_rays else cloud.directions
     if args.viewpoint is not None and not args.no_rays:
-        v = cloud.points - np.asarray(args.viewpoint)
+        v = points - unit * np.asarray(args.viewpoint)
         rays = v / np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1e-300)
     fit = fit_cylinder(
-        cloud.points,
+        points,
         directions=rays,
         trim=args.trim,
         robust=not args.plain,
         incidence_exponent=args.incidence_exponent,
+        profiles=cloud.profile,
+        noise=args.noise,
+        accept_suspect=args.accept_suspect,
     )
+    from bushing_pin.scene import load_scene
+
+    # a unit slip: the radius against the scene's bushing (a mug or a can is plausible, 1000x is not)
+    unit_ok = unit_check(
+        "fitted radius",
+        fit.radius,
+        load_scene(args.scene).bushing.radius,
+        "the scene's bushing radius",
+        args.units,
+        "--units",
+    )
+    judge("cylinder fit", [unit_ok], accept_suspect=args.accept_suspect)
+    if fit.verdict is not None:
+        checks = (*fit.verdict.checks, unit_ok)
+        fit = replace(fit, verdict=Verdict("cylinder fit", checks, fit.verdict.accepted_suspect or not unit_ok.passed))
     out: dict[str, object] = {
         "file": report_path(args.cloud, args.out),
+        "units": args.units,
         "used_rays": rays is not None,
         "fit": fit.to_dict(),
     }
@@ -122,7 +170,7 @@ def run(args: argparse.Namespace) -> int:
     png = (
         None
         if args.plot is None
-        else render_fit_png(cloud.points, fit, cloud.profile, title=f"cylinder fit of {args.cloud.name}")
+        else render_fit_png(points, fit, cloud.profile, title=f"cylinder fit of {args.cloud.name}")
     )
     # everything is computed: write
     if args.out is not None:
@@ -149,6 +197,8 @@ def run(args: argparse.Namespace) -> int:
         f"  std. errors: axis {np.degrees(fit.direction_se):.5f} deg, point {fit.point_se * 1e3:.4f} mm, "
         f"radius {fit.radius_se * 1e3:.4f} mm"
     )
+    if fit.verdict is not None:
+        print(f"  {'SUSPECT (accepted): ' if not fit.verdict.trusted else ''}{fit.verdict.summary()}")
     if aim is not None:
         print(f"hook targets from the fit (scene's hole layout), IK on {out['model']} ({aim.method}):")
         print(f"  hook_tcp   {' '.join(f'{v * 1e3:11.4f}' for v in aim.target)} mm")

@@ -8,7 +8,8 @@ model's scanner placement (scene frame). The cloud is fitted (robust geometric
 least squares, ray-aware), both hoisting-hole targets are built from the fit and
 solved on the model, and each true hook's landing error against its true hole is
 reported. ``--table1`` prints the paper's Table 1 next
-to ours instead.
+to ours instead. ``bushing-pin scan stations`` writes the sweep's joint values
+(one row per profile) for a real scan.
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ EXAMPLES = """examples:
   bushing-pin scan --table1                          # the paper's Table 1 next to ours
   bushing-pin scan --scanner upper_scanner --profiles 20
   bushing-pin fit cloud.ply                          # fit a cloud from a file (real scanner)
+  bushing-pin scan stations -o bushing_joints.csv    # the sweep's joints (one row per profile) for a real scan
 
 lengths accept units: 0.2mm, 1 cm, 0.0002 (bare numbers are metres);
 angles: 0.5deg, 2 mrad, 0.01 (bare numbers are radians).
@@ -59,6 +61,75 @@ def _min_fraction(text: str) -> float:
     if not 0.0 < value <= 1.0:
         raise argparse.ArgumentTypeError(f"must be in (0, 1], got {text}")
     return value
+
+
+def add_sweep_options(p: argparse.ArgumentParser) -> argparse._ArgumentGroup:
+    """Add the sweep's options (``scan`` and ``scan stations``) and return their group.
+
+    Profiles, spacing, clearance, misalignment, scanner, start, hook telescope (SI, units accepted).
+    """
+    d = SweepSettings()
+    g = p.add_argument_group("sweep")
+    g.add_argument(
+        "--profiles",
+        type=int_in(1, MAX_PROFILES),
+        default=d.n_profiles,
+        help=f"profiles (stations) (default {d.n_profiles}, at most {MAX_PROFILES:,})",
+    )
+    g.add_argument(
+        "--spacing",
+        type=quantity("length", 0.0, 1.0, open_low=True),
+        default=d.spacing,
+        metavar="LENGTH",
+        help=f"boom travel between profiles (length in (0, 1] m; default {d.spacing * 1e3:.0f} mm)",
+    )
+    g.add_argument(
+        "--clearance",
+        type=quantity("length", 0.0, MAX_RANGE, open_low=True),
+        default=d.clearance,
+        metavar="LENGTH",
+        help=f"scanner-to-surface distance (length; default {d.clearance} m)",
+    )
+    g.add_argument(
+        "--misalignment",
+        type=quantity("angle", -math.pi / 6, math.pi / 6),
+        default=d.misalignment,
+        metavar="ANGLE",
+        help="coarse-positioning yaw error of the boom (angle within +-30 deg, e.g. -0.5deg; default 0)",
+    )
+    g.add_argument("--scanner", choices=SCANNER_FRAMES, default=d.scanner, help="scanner frame (default lower_scanner)")
+    g.add_argument(
+        "--start",
+        type=length,
+        default=None,
+        metavar="LENGTH",
+        help=f"axial coordinate of the first station from the bushing's axis point (length; default "
+        f"{d.s_start} m for lower_scanner, {SweepSettings.for_scanner('upper_scanner').s_start} m for "
+        "upper_scanner)",
+    )
+    g.add_argument(
+        "--hook-telescope",
+        type=length,
+        default=None,
+        metavar="LENGTH",
+        help=f"hook_telescope held during the sweep (length; default {d.hook_telescope} m for "
+        f"lower_scanner, {SweepSettings.for_scanner('upper_scanner').hook_telescope} m for upper_scanner)",
+    )
+    return g
+
+
+def sweep_settings_of(args: argparse.Namespace, **changes: object) -> SweepSettings:
+    """The :class:`SweepSettings` of the parsed sweep options, with ``changes``."""
+    extra = {k: v for k, v in (("s_start", args.start), ("hook_telescope", args.hook_telescope)) if v is not None}
+    return SweepSettings.for_scanner(
+        args.scanner,
+        n_profiles=args.profiles,
+        spacing=args.spacing,
+        clearance=args.clearance,
+        misalignment=args.misalignment,
+        **extra,
+        **changes,
+    )
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -117,52 +188,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar=("MIN", "MAX"),
         help=f"measuring window (lengths, at most {MAX_RANGE:g} m; default {s.min_range} {s.max_range} m)",
     )
-    g = p.add_argument_group("sweep")
-    g.add_argument(
-        "--profiles",
-        type=int_in(1, MAX_PROFILES),
-        default=d.n_profiles,
-        help=f"profiles (stations) (default {d.n_profiles}, at most {MAX_PROFILES:,})",
-    )
-    g.add_argument(
-        "--spacing",
-        type=quantity("length", 0.0, 1.0, open_low=True),
-        default=d.spacing,
-        metavar="LENGTH",
-        help=f"boom travel between profiles (length in (0, 1] m; default {d.spacing * 1e3:.0f} mm)",
-    )
-    g.add_argument(
-        "--clearance",
-        type=quantity("length", 0.0, MAX_RANGE, open_low=True),
-        default=d.clearance,
-        metavar="LENGTH",
-        help=f"scanner-to-surface distance (length; default {d.clearance} m)",
-    )
-    g.add_argument(
-        "--misalignment",
-        type=quantity("angle", -math.pi / 6, math.pi / 6),
-        default=d.misalignment,
-        metavar="ANGLE",
-        help="coarse-positioning yaw error of the boom (angle within +-30 deg, e.g. -0.5deg; default 0)",
-    )
-    g.add_argument("--scanner", choices=SCANNER_FRAMES, default=d.scanner, help="scanner frame (default lower_scanner)")
-    g.add_argument(
-        "--start",
-        type=length,
-        default=None,
-        metavar="LENGTH",
-        help=f"axial coordinate of the first station from the bushing's axis point (length; default "
-        f"{d.s_start} m for lower_scanner, {SweepSettings.for_scanner('upper_scanner').s_start} m for "
-        "upper_scanner)",
-    )
-    g.add_argument(
-        "--hook-telescope",
-        type=length,
-        default=None,
-        metavar="LENGTH",
-        help=f"hook_telescope held during the sweep (length; default {d.hook_telescope} m for "
-        f"lower_scanner, {SweepSettings.for_scanner('upper_scanner').hook_telescope} m for upper_scanner)",
-    )
+    g = add_sweep_options(p)
     g.add_argument(
         "--min-fraction",
         type=_min_fraction,
@@ -186,6 +212,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--table1", action="store_true", help="print the paper's Table 1 next to ours and exit")
     add_model_options(p, simulates=True)
     p.set_defaults(func=run)
+    from bushing_pin.cli._scan_stations import register_stations
+
+    register_stations(p)  # bushing-pin scan stations: the sweep's joints for a real scan
 
 
 def run(args: argparse.Namespace) -> int:
@@ -217,16 +246,7 @@ def run(args: argparse.Namespace) -> int:
         dropout=args.dropout,
         incidence_exponent=args.incidence_exponent,
     )
-    extra = {k: v for k, v in (("s_start", args.start), ("hook_telescope", args.hook_telescope)) if v is not None}
-    sweep_settings = SweepSettings.for_scanner(
-        args.scanner,
-        n_profiles=args.profiles,
-        spacing=args.spacing,
-        clearance=args.clearance,
-        misalignment=args.misalignment,
-        min_fraction=args.min_fraction,
-        **extra,
-    )
+    sweep_settings = sweep_settings_of(args, min_fraction=args.min_fraction)
     if args.table1:
         report = reproduce_table1(arm, settings, sweep_settings, args.seed)
         print(json.dumps(report.to_dict(), indent=2) if args.json else report.text())

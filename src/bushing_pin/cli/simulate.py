@@ -18,7 +18,13 @@ EXAMPLES = """examples:
   bushing-pin simulate --html workflow.html        # also write the animated, self-contained page
   bushing-pin simulate --json --hook-speed 0.01 --margin 0.01
   bushing-pin simulate --margin 0.06 --allow-collision --html refused.html   # a plan that breaks the margin
-  bushing-pin simulate --urdf calibrated.urdf --true-urdf true.urdf --json  # the calibrated model on the true robot
+  # the calibrated model on the true robot: a campaign with a reflector on both hooks and on the scanner,
+  # the scene in the tracker's frame (README, "World and belief")
+  bushing-pin calibrate simulate --measurement pose --frame hook_tcp --frame upper_hook --frame lower_scanner \\
+      --poses 50 --seed 1 -o campaign.csv --true-urdf true.urdf
+  bushing-pin calibrate fit campaign.csv --frame hook_tcp --frame upper_hook --frame lower_scanner -o calibrated.urdf
+  printf 'reference:\\n  frame: measurement_frame\\n' > tracker.yaml
+  bushing-pin simulate --urdf calibrated.urdf --true-urdf true.urdf --scene tracker.yaml --json
 
 A colliding plan (any two bodies closer than --margin) is refused: one line on
 stderr naming the bodies, the state, the segment and the time, exit status 2.
@@ -32,6 +38,10 @@ With --allow-collision it is reported, still written, and the exit status is 1.
 The world (--true-urdf, default the model itself, and the scene) executes the commands and
 is judged; the software acts on the model (--urdf) and its estimates only. The JSON's
 landing_error_m gives each true hook's distance from its true hole at hook-up (m).
+A campaign without a reflector on the scanner (lower_scanner) leaves the scanner's mount as
+built: on the README's first calibration example (hook_tcp only, seed 1) the true scanner sits
+12 mm nearer the bushing than the model believes, beyond the 10 mm between the sweep's 0.5 m
+clearance and the near end of the profiler's window (0.49 m): the scan finds no effective profile.
 """
 
 

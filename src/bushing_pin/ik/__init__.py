@@ -15,11 +15,12 @@ the split theta6/theta7).
 * :func:`joint_points`, :func:`paper_ik`: the paper's formulation (:mod:`~bushing_pin.ik.paper`).
 """
 
-from bushing_pin.ik.analytic import POLICIES, solve, solve_pose, split_rotation
+from bushing_pin.ik.analytic import POLICIES, solve
 from bushing_pin.ik.batch import BOOM, BatchIkSolution, solve_batch
 from bushing_pin.ik.hooks import hook_positions, solve_hooks, telescope_for_spacing
 from bushing_pin.ik.numeric import NumericIk, NumericIkOptions, NumericIkResult, solve_numeric
 from bushing_pin.ik.paper import joint_points, paper_ik
+from bushing_pin.ik.pose import solve_pose, split_rotation
 from bushing_pin.ik.solution import IkSolution, Interval
 
 __all__ = [

@@ -11,7 +11,6 @@ from bushing_pin.load.beam import STEEL45_E, STEEL45_G, Section
 from bushing_pin.load.elastic import compensate, elastic_calibration, identify_compliances, simulate_elastic_campaign
 from bushing_pin.load.fit import (
     PAPER_FEA,
-    FeaFit,
     FeaMatch,
     default_match,
     default_stiffness,
@@ -32,7 +31,6 @@ __all__ = [
     "STEEL45_E",
     "STEEL45_G",
     "ExtractionPath",
-    "FeaFit",
     "FeaMatch",
     "JointNoise",
     "Line3D",

@@ -165,10 +165,6 @@ class FeaMatch:
         return out
 
 
-#: Deprecated name of :class:`FeaMatch` (until issue 14; "fit" now means a least-squares fit to data).
-FeaFit = FeaMatch
-
-
 def hook_figures(model: StiffnessModel, arm: Manipulator, q: np.ndarray, load: LoadCase) -> np.ndarray:
     """``(2, 2)``: rows ``hook_tcp``, ``upper_hook``; columns total deflection and |x| (m)."""
     D = model.deflection(arm, q, load.wrenches())[:, :3]

@@ -1,13 +1,19 @@
 """The straight extraction path along the bushing axis (the commanded track).
 
-The hooks hold the hoisting holes (:meth:`Bushing.hook_target`) with the boom
-parallel to the bushing axis; retracting ``boom_translation`` by ``s`` moves
-both hooks by ``s`` along ``-direction`` on straight lines parallel to the axis
-(ERRATA, "structure"). The start configuration comes from the analytic IK
-(``bushing_pin.ik.solve``) with ``hook_telescope`` fixed to the hole spacing;
-by default at the longest boom the IK allows (``arm_length="max"``), which is
-the stiffness-critical end of the feasible range and the closest the real task
-gets to the paper's "maximum arm length".
+The hooks hold the hoisting holes (:meth:`Bushing.hook_target`) and move straight along
+``-direction`` by ``s`` while ``boom_translation`` retracts by ``s`` (ERRATA, "structure"). Every
+sample is solved for both rope mouths on the model the command is given to
+(:func:`bushing_pin.ik.solve_hooks`, ``boom_translation`` held): on the nominal model that is
+``boom_translation`` alone (the closed form, exact), on a calibrated model the chassis and the
+boom follow the millimetres by which its upper hook is off the boom's line and its
+``boom_translation`` axis off the hooks' line, so the commanded track of *both* hooks lies on the
+axis within the IK's tolerance (:data:`~bushing_pin.ik.refine.TOLERANCE`). The start configuration
+is the same IK; by default at the longest boom the IK allows (``arm_length="max"``), which is the
+stiffness-critical end of the feasible range and the closest the real task gets to the paper's
+"maximum arm length".
+
+The model and the bushing must be in one frame: a model rooted at the scene's reference frame
+(:func:`bushing_pin.world.load_model`, as every command loads ``--urdf``).
 """
 
 from __future__ import annotations
@@ -18,7 +24,7 @@ import numpy as np
 
 from bushing_pin.dimensions import JOINT_NAMES
 from bushing_pin.errors import InvalidParameter, Unreachable
-from bushing_pin.ik import solve, telescope_for_spacing
+from bushing_pin.ik import IkSolution, solve_hooks
 from bushing_pin.ik.feasible import nearest_feasible
 from bushing_pin.io import q_json
 from bushing_pin.load.loadcase import HOOK_FRAMES
@@ -58,11 +64,21 @@ class ExtractionPath:
         }
 
 
+def _hooks_at(
+    arm: Manipulator, bushing: Bushing, shift: float, theta6: float | None, near: np.ndarray | None = None
+) -> IkSolution:
+    """Both rope mouths on the holes moved by ``shift`` (m) along the axis, ``boom_translation`` held at ``theta6``."""
+    fix = None if theta6 is None else {"boom_translation": float(theta6)}
+    return solve_hooks(
+        arm, bushing.hook_target("lower", shift), bushing.hook_target("upper", shift), fix=fix, near=near
+    )
+
+
 def start_configuration(arm: Manipulator, bushing: Bushing, arm_length: str | float = "max") -> np.ndarray:
     """Configuration ``(7,)`` that holds both hoisting holes with the boom along the axis.
 
     Args:
-        arm: the manipulator.
+        arm: the manipulator, in the bushing's frame (:func:`bushing_pin.world.load_model`).
         bushing: the bushing (its holes, spacing and axis).
         arm_length: ``"max"`` (longest feasible boom that still allows the whole
             extraction), ``"middle"`` (the IK's default) or a ``boom_translation`` value (m).
@@ -72,9 +88,7 @@ def start_configuration(arm: Manipulator, bushing: Bushing, arm_length: str | fl
             below its lower limit.
     """
     i6 = arm.joint_index("boom_translation")
-    fix = {"hook_telescope": telescope_for_spacing(arm, bushing.hook_spacing)}
-    target = bushing.hook_target("lower")
-    sol = solve(arm, target, bushing.direction, fix=fix)  # raises JointLimitError (an Unreachable) if out of reach
+    sol = _hooks_at(arm, bushing, 0.0, None)  # raises JointLimitError (an Unreachable) if out of reach
     q = np.array(sol.q, dtype=float)
     lo6 = arm.lower[i6] + bushing.insertion_depth
     hi6 = min(q[i6] + (float(sol.boom_interval.upper) - float(sol.boom_length)), arm.upper[i6])
@@ -95,7 +109,7 @@ def start_configuration(arm: Manipulator, bushing: Bushing, arm_length: str | fl
         )
 
     def at(theta: float) -> np.ndarray:
-        return np.array(solve(arm, target, bushing.direction, fix={**fix, "boom_translation": theta}).q)
+        return np.array(_hooks_at(arm, bushing, 0.0, theta).q)
 
     if arm_length != "max":
         return at(theta6)
@@ -113,12 +127,20 @@ def extraction_path(
 ) -> ExtractionPath:
     """Sample the commanded extraction: ``n`` configurations from installed to extracted.
 
+    Each sample holds both rope mouths on the holes moved ``s`` along ``-direction`` with
+    ``boom_translation`` retracted by ``s`` from the start (module docstring).
+
     Args:
-        arm: the manipulator.
+        arm: the manipulator, in the bushing's frame (:func:`bushing_pin.world.load_model`).
         bushing: default ``Bushing()``.
         n: number of samples (>= 2).
-        start: ``(7,)`` start configuration; default :func:`start_configuration`.
+        start: ``(7,)`` start configuration (m, rad); default :func:`start_configuration`. Its
+            ``boom_translation`` is the one retracted; the other joints seed the IK.
         arm_length: passed to :func:`start_configuration`.
+
+    Raises:
+        InvalidParameter: ``n`` below 2, or a malformed ``start``.
+        Unreachable: a sample of the extraction has no configuration within the limits.
     """
     b = bushing or Bushing()
     if not isinstance(n, (int, np.integer)) or n < 2:
@@ -126,8 +148,13 @@ def extraction_path(
     q0 = start_configuration(arm, b, arm_length) if start is None else arm.check_configuration(start)
     i6 = arm.joint_index("boom_translation")
     s = np.linspace(0.0, b.insertion_depth, int(n))
-    Q = np.repeat(q0[None, :], len(s), axis=0)
-    Q[:, i6] -= s
+    Q = np.empty((len(s), arm.nq))
+    near = q0
+    for k, sk in enumerate(s):
+        try:
+            near = Q[k] = _hooks_at(arm, b, -float(sk), float(q0[i6]) - float(sk), near).q
+        except Unreachable as exc:
+            raise Unreachable(f"the extraction {sk:.4f} m out of the seat: {exc}") from exc
     arm.check_configuration(Q[-1], within_limits=True)
     positions = np.stack([ScrewModel.from_pinocchio(arm.model, f).fk_batch(Q)[1] for f in HOOK_FRAMES], axis=1)
     targets = np.stack([b.hook_target(h, -s) for h in ("lower", "upper")], axis=1)

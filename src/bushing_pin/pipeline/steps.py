@@ -96,13 +96,16 @@ def step_calibration(run: Run) -> StepResult:
 
 def step_scanner(run: Run) -> StepResult:
     """The scanner's hand-eye: the tracker measures a sphere, the true robot scans it, the scanner is placed."""
+    from bushing_pin.calibration.scanner_origin import from_calibration
     from bushing_pin.calibration.scanner_stations import scanner_urdf, simulate_hand_eye
     from bushing_pin.scan import ProfilerSettings
 
     run.need("model", "world", "calibration")
     assert run.model is not None and run.world is not None and run.calibration is not None
-    opts = run.options
+    opts, sc = run.options, run.calibration
     before = run.model
+    scanner = "lower_scanner"
+    measured = scanner in sc.chain.marker_names  # the campaign measured its reflector: fuse its origin
     he = simulate_hand_eye(
         before,
         run.world.robot,
@@ -110,6 +113,8 @@ def step_scanner(run: Run) -> StepResult:
         tracker_sigma=opts.tracker_noise,
         settings=ProfilerSettings.paper(sigma=opts.profiler_noise),
         n_stations=6 if opts.quick else 8,
+        scanner=scanner,
+        origin=(lambda Q: from_calibration(sc.chain, sc.result, before, Q, scanner)) if measured else None,
     )
     run.hand_eye = he
     run.model = he.model

@@ -15,7 +15,15 @@ from bushing_pin.scan.localise import Localisation, localise
 from bushing_pin.scan.noise import range_sigma_factor
 from bushing_pin.scan.ply import PointCloud, read_cloud, write_cloud
 from bushing_pin.scan.profiler import ProfilerSettings, add_outliers, intersect_bushing, take_profile
-from bushing_pin.scan.sweep import ScanResult, SweepSettings, scan_bushing, scanning_configuration, sweep
+from bushing_pin.scan.sweep import (
+    ScanResult,
+    SweepSettings,
+    planned_sweep,
+    scan_bushing,
+    scanning_configuration,
+    sweep,
+    sweep_configurations,
+)
 from bushing_pin.scan.table1 import Table1Report, reproduce_table1
 from bushing_pin.scan.target import HookTargetResult, fitted_bushing, hook_target_from_fit
 
@@ -36,12 +44,14 @@ __all__ = [
     "hook_target_from_fit",
     "intersect_bushing",
     "localise",
+    "planned_sweep",
     "range_sigma_factor",
     "read_cloud",
     "reproduce_table1",
     "scan_bushing",
     "scanning_configuration",
     "sweep",
+    "sweep_configurations",
     "take_profile",
     "write_cloud",
 ]

@@ -7,11 +7,14 @@ a radius ``R`` (m); residuals and the 5-parameter linearisation are in
 
 Algorithm:
 
-1. **Start**: the best of the principal axes and the surface-normal axis, each with a robust circle
-   fit of the projection (no sensor normals needed).
-2. **Robust phase** (radial residual, an even subsample): Levenberg-Marquardt on the Cauchy loss
-   (iteratively reweighted, scale from the MAD), then points with
-   ``|r| > trim * 1.4826 * MAD`` are rejected.
+1. **Global start** (:mod:`~bushing_pin.scan.cylinder_init`): candidate axes (the principal axes,
+   the normals' principal direction, a RANSAC over the normals, a half-sphere of directions, the
+   caller's ``axis_hint``), each with a robust circle fit of the projection, scored by the least
+   quantile of squares; the best :data:`~bushing_pin.scan.cylinder_init.KEEP` distinct ones go on.
+2. **Robust phase** (radial residual, an even subsample), from each candidate: Levenberg-Marquardt
+   on the Cauchy loss (iteratively reweighted, scale from the MAD); the refined candidate of least
+   :data:`~bushing_pin.scan.cylinder_init.SCORE_QUANTILE` quantile of the absolute residuals wins
+   (:mod:`~bushing_pin.scan.cylinder_start`), then points with ``|r| > trim * 1.4826 * MAD`` are rejected.
 3. **Rays** (when ray directions are known): points whose ray arrives at the surface from inside
    the cylinder (``n . u > 0``: an inner wall seen through an opening) contradict the first-hit
    model and are dropped; the rest are re-trimmed on the range residual along their rays, in units
@@ -22,13 +25,21 @@ Algorithm:
    When the exact range cost is too rough to converge in :data:`EXACT_BUDGET` iterations (grazing
    rays that start or stop missing, as on real scans) the fit says so and solves the first-order
    form ``(rho - R) / |n . u|`` (``n . u`` where the ray enters the current cylinder) instead; the
-   two differ by ``O(r^2 / R)``. Stopping
-   rule of each solve: the relative gradient ``max_k |J_k . r| / (|J_k| |r|)`` below
-   ``1e-8`` (MINPACK's and SciPy's default), or an (undamped, Gauss-Newton-like) step below
-   ``1e-10`` of the scale with a relative cost change below ``1e-14``, or no step lowering the cost
-   while the relative gradient is below ``1e-5``.
+   two differ by ``O(r^2 / R)``. Stopping rule of each solve: :mod:`~bushing_pin.scan.cylinder_lm`
+   (relative gradient below 1e-8; or an undamped step below 1e-10 of the scale with a relative cost
+   change below 1e-14; or no step lowering the cost while the relative gradient is below 1e-7).
    The result says which rule stopped it; the iteration budget running out raises
    :class:`~bushing_pin.errors.ConvergenceError` with the figures reached.
+5. **Self-checks** (:mod:`~bushing_pin.scan.cylinder_checks`): standard errors against the radius,
+   residual structure per profile and arc sector, the variance factor when the noise is stated. A
+   failed check raises :class:`~bushing_pin.errors.Untrustworthy` unless ``accept_suspect``.
+
+**Hinted path** (``axis_hint`` and ``noise`` given, not ``full_search``): steps 2-5 from the hint's
+candidate alone; its answer stands when every self-check passes and its robust cost is no worse than
+the noise predicts (:func:`~bushing_pin.scan.cylinder_start.hint_cost`), else the full search runs.
+
+Memory: the cloud, a few ``(N,)`` arrays and blocks of
+:data:`~bushing_pin.scan.cylinder_model.CHUNK` points (no ``(N, 5)`` Jacobian).
 
 The axis point is quoted at the inlier centroid (the foot of the perpendicular from it), where it
 is best determined and uncorrelated with the direction; covariance ``s^2 (J^T W J)^-1``.
@@ -36,23 +47,24 @@ is best determined and uncorrelated with the direction; covariance ``s^2 (J^T W 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from bushing_pin.errors import ConvergenceError, DegenerateInput, InvalidParameter
-from bushing_pin.scan.cylinder_init import initial_guess
-from bushing_pin.scan.cylinder_model import apply_step, facing, perp_basis, residual_and_jacobian
+from bushing_pin.scan.cylinder_checks import check_fit
+from bushing_pin.scan.cylinder_init import candidate_starts, hint_start
+from bushing_pin.scan.cylinder_lm import GTOL, Lm, normalised_range, polish, robust_scale
+from bushing_pin.scan.cylinder_model import facing_blocks, perp_basis, residuals
+from bushing_pin.scan.cylinder_start import HINT_SLACK, hint_cost, refine_starts
 from bushing_pin.scan.noise import check_incidence_exponent, range_sigma_factor
+from bushing_pin.verdict import Verdict, judge, warn
+
+__all__ = ["EXACT_BUDGET", "MIN_POINTS", "CylinderFit", "fit_cylinder", "range_sigma_factor"]
 
 #: Fewest points accepted by :func:`fit_cylinder` (5 parameters + redundancy).
 MIN_POINTS = 10
-_MAD_TO_SIGMA = 1.4826
-#: Reweighting rounds of the robust phase at most, and its subsample size (it only prepares the trimming).
-_ROBUST_ROUNDS = 20
-_ROBUST_POINTS = 3000
-#: Stopping rule of the polish: relative gradient, relative step, relative cost change.
-GTOL, XTOL, FTOL = 1e-8, 1e-10, 1e-14
 #: Iterations the exact range cost gets before it counts as too rough (virtual scans need 3-5, the
 #: real can 18; the stereo mug's grazing silhouette never converges) and the first-order form is used.
 EXACT_BUDGET = 30
@@ -85,6 +97,7 @@ class CylinderFit:
         residual: ``"radial"``, ``"range"`` (exact, along the rays) or ``"range, first order"``
             (``(rho - R) / |n . u|``, used when the exact range cost is too rough to converge:
             grazing rays of a real scan).
+        verdict: the fit's self-checks (:mod:`~bushing_pin.scan.cylinder_checks`).
     """
 
     point: np.ndarray
@@ -103,6 +116,7 @@ class CylinderFit:
     n_inner: int = 0
     inner: np.ndarray | None = field(default=None, repr=False)
     residual: str = "radial"
+    verdict: Verdict | None = field(default=None, repr=False)
 
     @property
     def direction_se(self) -> float:
@@ -144,123 +158,8 @@ class CylinderFit:
             "stop_reason": self.stop_reason,
             "residual": self.residual,
             "relative_gradient": self.relative_gradient,
+            "verdict": None if self.verdict is None else self.verdict.to_dict(),
         }
-
-
-@dataclass
-class _Lm:
-    """Levenberg-Marquardt state on one point set (weights fixed)."""
-
-    P: np.ndarray
-    D: np.ndarray | None
-    w: np.ndarray | None
-    ref: np.ndarray
-    scale: float
-
-    def evaluate(self, p, d, R):
-        res, J, cos, basis = residual_and_jacobian(self.P, self.D, p, d, R)
-        if self.w is not None:
-            sw = np.sqrt(self.w)
-            res, J = res * sw, J * sw[:, None]
-        return res, J, cos, basis
-
-    def run(self, p, d, R, max_iterations: int, gtol=GTOL, xtol=XTOL, ftol=FTOL):
-        """Iterate; returns ``(p, d, R, iterations, reason or None, relative gradient, (res, J))``."""
-        res, J, _, basis = self.evaluate(p, d, R)
-        cost = float(res @ res)
-        lam = 1e-4
-        for it in range(max_iterations + 1):
-            A = J.T @ J
-            g = J.T @ res
-            diag = np.maximum(np.diag(A), 1e-300)
-            rel_g = float(np.max(np.abs(g) / np.sqrt(diag * max(cost, 1e-300)))) if cost > 0 else 0.0
-            if rel_g <= gtol:
-                return p, d, R, it, "gradient", rel_g, (res, J)
-            if cost <= len(res) * (1e-13 * self.scale) ** 2:  # residuals at rounding level: exact data
-                return p, d, R, it, "exact", rel_g, (res, J)
-            if it == max_iterations:
-                return p, d, R, it, None, rel_g, (res, J)
-            while True:
-                try:
-                    step = -np.linalg.solve(A + lam * np.diag(diag), g)
-                except np.linalg.LinAlgError as exc:
-                    raise DegenerateInput(
-                        f"singular normal equations in the cylinder fit ({exc}); the points do not "
-                        "determine a cylinder (nearly a plane, a line or a single ring?)"
-                    ) from exc
-                if not np.all(np.isfinite(step)):
-                    raise DegenerateInput("non-finite step in the cylinder fit; the points do not determine a cylinder")
-                p2, d2 = apply_step(p, d, basis[0], basis[1], step, self.ref)
-                R2 = R + step[4]
-                res2, J2, _, basis2 = self.evaluate(p2, d2, R2)
-                cost2 = float(res2 @ res2)
-                if cost2 <= cost:
-                    break
-                lam *= 4.0
-                if lam > 1e16:  # no step lowers the cost: a minimum to rounding, if the gradient agrees
-                    return p, d, R, it, ("cost" if rel_g <= 1e3 * gtol else None), rel_g, (res, J)
-            # a small step only counts when it is (nearly) a Gauss-Newton step, not one damped to nothing
-            small = lam <= 1e-2 and np.abs(step[:2]).max() <= xtol and np.abs(step[2:]).max() <= xtol * self.scale
-            flat = cost - cost2 <= ftol * cost
-            p, d, R, res, J, basis, cost = p2, d2, R2, res2, J2, basis2, cost2
-            lam = max(lam / 3.0, 1e-12)
-            if small and flat:
-                return p, d, R, it + 1, "step", rel_g, (res, J)
-        raise AssertionError("unreachable")  # pragma: no cover
-
-
-#: Rounds of the ray-aware polish at most: incidence weights from the last estimate, then a full
-#: solve, until the cylinder moves less than 1e-9 of its scale (a fixed-point iteration; on the real
-#: mug it contracts by about 0.3 per round: 15 rounds). Not settling within the budget is a failure.
-_WEIGHT_ROUNDS = 30
-
-
-def _range_weights(P: np.ndarray, D: np.ndarray, p: np.ndarray, d: np.ndarray, R: float, k: float) -> np.ndarray:
-    """``1 / (cos_i sigma_i)^2`` (relative): a radial residual ``r`` is a range error ``r / |cos i|``.
-
-    ``cos_i`` is taken where the ray enters the current cylinder, not at the measured point: it must
-    not depend on the point's own range error (a weight correlated with the residual biases the fit).
-    """
-    _, _, cos, _ = residual_and_jacobian(P, D, p, d, R)
-    return (cos * range_sigma_factor(cos, k)) ** -2
-
-
-def _normalised_range(P, D, p, d, R, k) -> np.ndarray:
-    """Radial residual as a range error in units of the incidence-dependent noise (first order)."""
-    y = P - p
-    rho = np.linalg.norm(y - np.outer(y @ d, d), axis=1)
-    return (rho - R) * np.sqrt(_range_weights(P, D, p, d, R, k))
-
-
-def _polish(P, D, start, centroid, scale, extent, max_iterations, k, first_order=False):
-    """LM on the inliers; with rays, rounds of frozen noise-model weights. Returns ``_Lm.run``'s tuple."""
-    p, d, R = start
-    polish = _Lm(P, None if first_order else D, None, centroid, scale)
-    rounds = 1 if D is None or (k == 0 and not first_order) else _WEIGHT_ROUNDS
-    out = None
-    total = 0
-    for r in range(rounds):
-        if D is not None and first_order:  # radial / |n . u| with the noise model
-            polish.w = _range_weights(P, D, p, d, R, k)
-        elif D is not None and k > 0:  # exact range residual, noise-model weights
-            _, _, cos, _ = residual_and_jacobian(P, D, p, d, R)
-            polish.w = range_sigma_factor(cos, k) ** -2
-        p_old, d_old, R_old = p, d, R
-        out = polish.run(p, d, R, max_iterations)
-        p, d, R, it, reason = out[:5]
-        total += it
-        if reason is None:
-            return (*out[:3], total, *out[4:])
-        moved = max(abs(R - R_old), np.linalg.norm(p - p_old), extent * np.linalg.norm(d - d_old))
-        if rounds == 1 or (r > 0 and moved <= 1e-9 * scale):
-            return (*out[:3], total, *out[4:])
-    assert out is not None  # rounds >= 1
-    return (*out[:3], total, None, *out[5:])  # the weights never settled
-
-
-def _robust_scale(z: np.ndarray, floor: float) -> tuple[float, float]:
-    med = float(np.median(z))
-    return med, max(_MAD_TO_SIGMA * float(np.median(np.abs(z - med))), floor)
 
 
 def _check_inputs(points, directions, trim, max_iterations, incidence_exponent):
@@ -299,8 +198,14 @@ def fit_cylinder(
     robust: bool = True,
     incidence_exponent: float = 0.0,
     residual: str | None = None,
+    axis_hint: np.ndarray | None = None,
+    profiles: np.ndarray | None = None,
+    noise: float | None = None,
+    accept_suspect: bool = False,
+    on_suspect: Callable[[str], None] = warn,
+    full_search: bool = False,
 ) -> CylinderFit:
-    """Fit a circular cylinder to ``points`` by robust orthogonal-distance least squares.
+    """Fit a circular cylinder to ``points`` by robust orthogonal-distance least squares, checked.
 
     Args:
         points: ``(N, 3)`` points on (part of) a cylinder surface (m), any frame.
@@ -322,59 +227,120 @@ def fit_cylinder(
         residual: with rays, the residual to minimise: ``"range"`` (exact), ``"range, first order"``, or
             ``None`` (the exact one, the first-order form when the exact cost is too rough to converge).
             Give a previous fit's ``residual`` to refit the same objective (e.g. to compare two fits).
+        axis_hint: ``(3,)`` optional expected axis direction (the scene's bushing axis, in the
+            frame of the points): one more candidate of the global start, never a constraint. With
+            ``noise`` stated, the hinted path (module docstring) tries it alone first.
+        profiles: ``(N,)`` optional profile index of each point: the residual-structure check
+            groups by profile and arc sector (else by axial slice and arc sector).
+        noise: stated noise of the points (m, normal incidence, > 0): adds the variance-factor check
+            (the residuals against the chi-square band of that noise).
+        accept_suspect: a failed self-check is a warning (through ``on_suspect``) and the verdict is
+            in the result, instead of :class:`~bushing_pin.errors.Untrustworthy`.
+        on_suspect: where the warning of an accepted suspect fit goes (one line on stderr by default).
+        full_search: always run the full global start (the hint only one more candidate), never the
+            hinted path.
 
     Returns:
-        The :class:`CylinderFit` (frame of the input, metres).
+        The :class:`CylinderFit` (frame of the input, metres), with its ``verdict``.
 
     Raises:
-        InvalidParameter: wrong shape, non-finite values, bad ``trim`` or ``incidence_exponent``.
+        InvalidParameter: wrong shape, non-finite values, bad ``trim``, ``incidence_exponent`` or ``noise``.
         DegenerateInput: fewer than :data:`MIN_POINTS` points, points on a line or a plane, or a
             singular normal matrix.
         ConvergenceError: the polish did not meet its stopping rule within ``max_iterations``.
+        Untrustworthy: a self-check failed (and not ``accept_suspect``).
     """
     pts, dirs = _check_inputs(points, directions, trim, max_iterations, incidence_exponent)
     if residual not in (None, "radial", "range", "range, first order"):
         raise InvalidParameter(f"residual must be 'range', 'range, first order' or None, got {residual!r}")
-    n = len(pts)
+    if noise is not None and not (np.isfinite(noise) and 0 < noise < 1.0):
+        raise InvalidParameter(f"noise = {noise!r} m must be in (0, 1) m")
+    prof = None
+    if profiles is not None:
+        prof = np.asarray(profiles)
+        if prof.shape != (len(pts),):
+            raise InvalidParameter(f"profiles must have shape ({len(pts)},), got {prof.shape}")
+    if axis_hint is not None:
+        axis_hint = np.asarray(axis_hint, dtype=float)
+        if axis_hint.shape != (3,) or not np.all(np.isfinite(axis_hint)) or np.linalg.norm(axis_hint) == 0:
+            raise InvalidParameter(f"axis_hint must be 3 finite numbers, not all 0, got {axis_hint.tolist()!r}")
     centroid = pts.mean(axis=0)
     extent = float(np.ptp(pts, axis=0).max())
-    p, d, R = initial_guess(pts, centroid, extent)
-    p = p + ((centroid - p) @ d) * d
+    opts = _Options(robust, trim, max_iterations, reference_direction, incidence_exponent, residual, noise)
+    if axis_hint is not None and noise is not None and robust and not full_search:
+        hinted = _hinted(pts, dirs, prof, centroid, extent, axis_hint, opts)
+        if hinted is not None:
+            return replace(hinted[0], verdict=judge("cylinder fit", hinted[1]))
+    starts = candidate_starts(pts, centroid, extent, axis_hint)
+    fit, checks = _fit_from(pts, dirs, prof, starts, centroid, extent, opts)
+    verdict = judge("cylinder fit", checks, accept_suspect=accept_suspect, on_suspect=on_suspect)
+    return replace(fit, verdict=verdict)
+
+
+@dataclass(frozen=True)
+class _Options:
+    robust: bool
+    trim: float
+    max_iterations: int
+    reference_direction: np.ndarray | None
+    incidence_exponent: float
+    residual: str | None
+    noise: float | None
+
+
+def _hinted(pts, dirs, prof, centroid, extent, axis_hint, opts: _Options):
+    """``(fit, checks)`` from the hint's candidate alone, or ``None`` (then the full search runs).
+
+    ``None`` unless every self-check passes at a robust cost the noise predicts
+    (:func:`~bushing_pin.scan.cylinder_start.hint_cost` <= ``HINT_SLACK``).
+    """
+    try:
+        starts = hint_start(pts, centroid, extent, axis_hint)
+        if not starts:
+            return None
+        fit, checks = _fit_from(pts, dirs, prof, starts, centroid, extent, opts)
+    except (ConvergenceError, DegenerateInput):
+        return None  # the full search decides (and raises what it raises)
+    if not all(c.passed for c in checks):
+        return None
+    assert opts.noise is not None
+    inner = fit.inner if fit.inner is not None else np.zeros(len(pts), dtype=bool)
+    cost = hint_cost(pts, dirs, inner, fit.point, fit.direction, fit.radius, opts.incidence_exponent, opts.noise)
+    return (fit, checks) if cost <= HINT_SLACK else None
+
+
+def _fit_from(pts, dirs, prof, starts, centroid, extent, opts: _Options):
+    """Steps 2-5 of the module docstring from the candidate ``starts``: ``(fit without verdict, checks)``."""
+    robust, trim, max_iterations = opts.robust, opts.trim, opts.max_iterations
+    reference_direction, incidence_exponent, residual = opts.reference_direction, opts.incidence_exponent, opts.residual
+    n = len(pts)
+    p, d, R, iterations, sub = refine_starts(pts, starts, centroid, extent, robust)
     scale = max(R, extent)
     floor = 1e-12 * scale
-    iterations = 0
 
     inliers = np.ones(n, dtype=bool)
-    stride = max(1, n // _ROBUST_POINTS)
     if robust:
-        sub = _Lm(pts[::stride], None, None, centroid, scale)
-        for _ in range(_ROBUST_ROUNDS):  # IRLS: one damped step per reweighting
-            res, *_ = residual_and_jacobian(sub.P, None, p, d, R)
-            med, s = _robust_scale(res, floor)
-            sub.w = 1.0 / (1.0 + ((res - med) / (2.385 * s)) ** 2)
-            p_old, d_old, R_old = p, d, R
-            p, d, R, it, *_ = sub.run(p, d, R, 1, gtol=1e-9)
-            iterations += it
-            if max(abs(R - R_old), np.linalg.norm(p - p_old), extent * np.linalg.norm(d - d_old)) < 0.01 * s:
-                break
-        res, *_ = residual_and_jacobian(pts, None, p, d, R)
-        med, s = _robust_scale(res, floor)
+        res, _ = residuals(pts, None, p, d, R)
+        med, s = robust_scale(res, floor)
         inliers = np.abs(res - med) <= trim * s
+        del res
     elif dirs is not None:  # a radial start for the ray-aware fit
-        p, d, R, it, *_ = _Lm(pts[::stride], None, None, centroid, scale).run(p, d, R, 30, 1e-8, 1e-8, 1e-10)
+        p, d, R, it, *_ = Lm(sub, None, None, centroid, scale).run(p, d, R, 30, 1e-8, 1e-8, 1e-10)
         iterations += it
 
     inner = None
     if dirs is not None:
-        inner = facing(pts, dirs, p, d) > 0.0
+        inner = facing_blocks(pts, dirs, p, d) > 0.0
         inliers &= ~inner
         if robust:  # re-trim on the normalised range residual of every first-hit point
-            z = _normalised_range(pts, dirs, p, d, R, incidence_exponent)
-            med, s = _robust_scale(z[inliers], floor)
+            z = normalised_range(pts, dirs, p, d, R, incidence_exponent)
+            med, s = robust_scale(z[inliers], floor)
             inliers = ~inner & (np.abs(z - med) <= trim * s)
+            del z
     if inliers.sum() < MIN_POINTS:
         raise DegenerateInput(f"only {int(inliers.sum())} inliers left after trimming; need {MIN_POINTS}")
-    centroid = pts[inliers].mean(axis=0)
+    P = pts[inliers]
+    centroid = P.mean(axis=0)
     p = p + ((centroid - p) @ d) * d
     if reference_direction is not None:
         ref = np.asarray(reference_direction, dtype=float)
@@ -386,18 +352,19 @@ def fit_cylinder(
     if flip:
         d = -d
 
-    P = pts[inliers]
     D = None if dirs is None else dirs[inliers]
     start = (p, d, R)
     budget = max_iterations if D is None or residual == "range" else min(max_iterations, EXACT_BUDGET)
     if residual == "range, first order" and D is not None:
         reason = None
     else:
-        p, d, R, it, reason, rel_g, (res, J) = _polish(P, D, start, centroid, scale, extent, budget, incidence_exponent)
+        p, d, R, it, reason, rel_g, (cost, JtJ) = polish(
+            P, D, start, centroid, scale, extent, budget, incidence_exponent
+        )
         iterations += it
     form = "radial" if D is None else "range"
     if reason is None and D is not None and residual != "range":  # non-smooth range cost (grazing rays)
-        p, d, R, it, reason, rel_g, (res, J) = _polish(
+        p, d, R, it, reason, rel_g, (cost, JtJ) = polish(
             P, D, start, centroid, scale, extent, max_iterations, incidence_exponent, first_order=True
         )
         iterations += it
@@ -413,16 +380,14 @@ def fit_cylinder(
             "(the points look like a plane)"
         )
     m = len(P)
-    s2 = float(res @ res) / max(m - 5, 1)
-    JtJ = J.T @ J
+    s2 = cost / max(m - 5, 1)
     try:
         cov = s2 * np.linalg.inv(JtJ)
     except np.linalg.LinAlgError as exc:
         raise DegenerateInput(f"singular normal matrix at the solution ({exc})") from exc
-    y = P - p
-    radial = np.linalg.norm(y - np.outer(y @ d, d), axis=1) - R
+    radial, _ = residuals(P, None, p, d, R)
     e1, e2 = perp_basis(d)  # the basis of the last linearisation
-    return CylinderFit(
+    fit = CylinderFit(
         point=p,
         direction=d,
         radius=float(R),
@@ -440,3 +405,4 @@ def fit_cylinder(
         n_inner=0 if inner is None else int(inner.sum()),
         inner=inner,
     )
+    return fit, check_fit(fit, P, radial, None if prof is None else prof[inliers], opts.noise, s2)

@@ -117,3 +117,49 @@ def residual_and_jacobian(P: np.ndarray, D: np.ndarray | None, p: np.ndarray, d:
         res[miss] += (hrho[miss] - R) / MIN_COS
         J[miss] *= -1.0
     return res, J, cos, (e1, e2)
+
+
+#: Points per block of the chunked products (memory of the fit: a few blocks of this many points
+#: beside the cloud itself, whatever its size).
+CHUNK = 1 << 16
+
+
+def residuals(P: np.ndarray, D: np.ndarray | None, p: np.ndarray, d: np.ndarray, R: float):
+    """Residuals ``(n,)`` and ``|n . u|`` at the hit ``(n,)`` of :func:`residual_and_jacobian`, in blocks."""
+    n = len(P)
+    res, cos = np.empty(n), np.empty(n)
+    for a in range(0, n, CHUNK):
+        b = min(a + CHUNK, n)
+        r, _, c, _ = residual_and_jacobian(P[a:b], None if D is None else D[a:b], p, d, R)
+        res[a:b], cos[a:b] = r, c
+    return res, cos
+
+
+def normal_equations(P: np.ndarray, D: np.ndarray | None, w: np.ndarray | None, p: np.ndarray, d: np.ndarray, R: float):
+    """Weighted cost ``sum w r^2``, ``J^T W J`` ``(5, 5)``, ``J^T W r`` ``(5,)`` and the basis, in blocks.
+
+    The same figures as from :func:`residual_and_jacobian` on all points, with memory for one block of
+    :data:`CHUNK` points (a 10 M point cloud needs no ``(N, 5)`` Jacobian).
+    """
+    n = len(P)
+    cost, A, g = 0.0, np.zeros((5, 5)), np.zeros(5)
+    basis = perp_basis(d)
+    for a in range(0, n, CHUNK):
+        b = min(a + CHUNK, n)
+        r, J, _, basis = residual_and_jacobian(P[a:b], None if D is None else D[a:b], p, d, R)
+        if w is not None:
+            sw = np.sqrt(w[a:b])
+            r, J = r * sw, J * sw[:, None]
+        cost += float(r @ r)
+        A += J.T @ J
+        g += J.T @ r
+    return cost, A, g, basis
+
+
+def facing_blocks(points: np.ndarray, rays: np.ndarray, p: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """:func:`facing` in blocks of :data:`CHUNK` points."""
+    out = np.empty(len(points))
+    for a in range(0, len(points), CHUNK):
+        b = min(a + CHUNK, len(points))
+        out[a:b] = facing(points[a:b], rays[a:b], p, d)
+    return out

@@ -8,7 +8,9 @@
    (:func:`~bushing_pin.scan.sweep.scan_bushing`);
 2. optional spurious returns are added (a stress test of the robust fit);
 3. the ray-aware cylinder fit (:func:`~bushing_pin.scan.cylinder.fit_cylinder`, weighted with
-   the profiler's incidence exponent: the sensor's noise model is known) and the
+   the profiler's incidence exponent: the sensor's noise model is known; the scene's axis as the
+   hint and the profiler's noise stated (without injected outliers), so the fit takes its hinted path
+   when that passes) and the
    scene's bushing moved onto the fitted axis (:func:`~bushing_pin.scan.target.fitted_bushing`);
 4. both hook targets from the fit, solved on the model and judged on the world's robot
    (:func:`~bushing_pin.scan.target.hook_target_from_fit`).
@@ -115,6 +117,11 @@ def localise(
         directions=scan.directions,
         reference_direction=scene.bushing.direction,
         incidence_exponent=settings.incidence_exponent,  # the sensor's noise model (its datasheet), known
+        # the belief's axis and the sensor's noise: the hinted path (the full search when it fails). Not with
+        # injected spurious returns: there the start moves the trimmed set at its margin (~0.03 standard
+        # errors), and the full search is what `bushing-pin fit` of the written cloud reproduces
+        axis_hint=scene.bushing.direction if outliers == 0 else None,
+        noise=settings.sigma if settings.sigma > 0 and outliers == 0 else None,
     )
     target = hook_target_from_fit(model, fit, scene.bushing, world=world)
     return Localisation(scan, points, fit, fitted_bushing(fit, scene.bushing), target, world.bushing)

@@ -229,6 +229,45 @@ def scanning_configuration(arm: Manipulator, bushing: Bushing, sweep_settings: S
     return q
 
 
+def sweep_configurations(arm: Manipulator, q_start: np.ndarray, sweep_settings: SweepSettings) -> np.ndarray:
+    """The joints of every profile, ``(n_profiles, nq)`` (m, rad): ``q_start``, then ``boom_translation`` advanced.
+
+    Row ``k`` is ``q_start`` with ``boom_translation`` increased by ``k * spacing``; what the robot executes
+    for the scan and what :func:`sweep` takes its profiles at.
+
+    Raises:
+        InvalidParameter: ``q_start`` or a station is outside the joint limits.
+    """
+    q0 = arm.check_configuration(np.asarray(q_start, dtype=float), within_limits=True)
+    j6 = arm.joint_index(SWEEP_JOINT)
+    Q = np.repeat(q0[None, :], sweep_settings.n_profiles, axis=0)
+    Q[:, j6] = q0[j6] + sweep_settings.spacing * np.arange(sweep_settings.n_profiles)
+    if Q[-1, j6] > arm.upper[j6] + 1e-12 or Q[0, j6] < arm.lower[j6] - 1e-12:
+        raise InvalidParameter(
+            f"the sweep needs {SWEEP_JOINT} from {Q[0, j6]:.4f} to {Q[-1, j6]:.4f} m, outside "
+            f"its limits [{arm.lower[j6]}, {arm.upper[j6]}] m"
+        )
+    return Q
+
+
+def planned_sweep(
+    arm: Manipulator, bushing: Bushing | None = None, sweep_settings: SweepSettings | None = None
+) -> np.ndarray:
+    """The bushing scan as joint values, ``(n_profiles, nq)`` (m, rad), planned on the model ``arm``.
+
+    Row 0 is the coarse position (:func:`scanning_configuration`), row ``k`` the ``k``-th profile
+    (:func:`sweep_configurations`): the configurations :func:`scan_bushing` takes its profiles at, and what
+    ``bushing-pin scan stations`` writes for a real scan.
+
+    Raises:
+        Unreachable: the coarse position is out of reach.
+        InvalidParameter: the sweep leaves ``boom_translation``'s limits.
+    """
+    bushing = bushing or Bushing()
+    sweep_settings = sweep_settings or SweepSettings()
+    return sweep_configurations(arm, scanning_configuration(arm, bushing, sweep_settings), sweep_settings)
+
+
 def sweep(
     arm: Manipulator,
     bushing: Bushing,
@@ -258,15 +297,7 @@ def sweep(
         InvalidParameter: a station is outside the joint limits.
     """
     gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
-    q0 = arm.check_configuration(np.asarray(q_start, dtype=float), within_limits=True)
-    j6 = arm.joint_index(SWEEP_JOINT)
-    Q = np.repeat(q0[None, :], sweep_settings.n_profiles, axis=0)
-    Q[:, j6] = q0[j6] + sweep_settings.spacing * np.arange(sweep_settings.n_profiles)
-    if Q[-1, j6] > arm.upper[j6] + 1e-12 or Q[0, j6] < arm.lower[j6] - 1e-12:
-        raise InvalidParameter(
-            f"the sweep needs {SWEEP_JOINT} from {Q[0, j6]:.4f} to {Q[-1, j6]:.4f} m, outside "
-            f"its limits [{arm.lower[j6]}, {arm.upper[j6]}] m"
-        )
+    Q = sweep_configurations(arm, q_start, sweep_settings)
     poses = np.empty((sweep_settings.n_profiles, 4, 4))
     chunks: list[tuple[int, Profile]] = []
     hits = np.zeros(sweep_settings.n_profiles, dtype=int)

@@ -16,7 +16,7 @@ from pathlib import Path
 import meshcat
 import numpy as np
 
-from bushing_pin.errors import InvalidParameter
+from bushing_pin.errors import BushingPinError, InvalidParameter
 from bushing_pin.model import Manipulator
 from bushing_pin.scene.hall import Scene
 from bushing_pin.viz.scene import FIT_COLOR, SCAN_COLOR, STATICS_COLOR, SceneBuilder, bushing_poses
@@ -80,15 +80,61 @@ def show_run(
     builder.draw()
     frames = 0
     if run is not None:
-        builder.show_scan(run.points, run.fitted)
+        drawn = builder.show_scan(run.points, run.fitted, run.profile)
         t, q, _, modes = run.plan.timeline(dt=frame_dt)
         kf = run.plan.keyframes
         poses = bushing_poses(arm, q, modes, kf.hook, kf.release)
         com = _show_statics(builder, arm, scene, run, q, modes)
-        frames = builder.animate(t, q, poses, fps=fps, play=play, repetitions=repetitions, com=com)
+        appear = scan_frames(arm, run, frame_dt, len(t), drawn)
+        frames = builder.animate(t, q, poses, fps=fps, play=play, repetitions=repetitions, com=com, appear=appear)
     for path in hide:
         vis[path].set_property("visible", False)
     return frames
+
+
+def scan_times(arm: Manipulator, run: ReplacementRun) -> tuple[dict[int, float], float]:
+    """Plan times (s) at which the scan's profiles are taken, and the time the scan is complete.
+
+    The stations are ``boom_translation`` steps from the plan's ``scan_start`` to its ``scan_end``
+    (:func:`~bushing_pin.scan.sweep.sweep_configurations`, evenly spaced): station ``k`` of ``n`` is taken
+    in the ``scanning`` state when ``boom_translation`` reaches ``k / (n - 1)`` of the sweep. Returns
+    ``({station: t}, t_complete)``; without station indices only ``t_complete`` (the end of the sweep).
+    """
+    t, q, states, _ = run.plan.timeline()
+    scanning = np.flatnonzero(np.array(states) == "scanning")
+    if not len(scanning):  # no scan in the plan: the cloud exists from the start
+        return {}, 0.0
+    j6 = arm.joint_index("boom_translation")
+    kf = run.plan.keyframes
+    start, end = float(kf.scan_start[j6]), float(kf.scan_end[j6])
+    n = int(run.scan_summary.get("profiles", 0) or 0)
+    travel = np.maximum.accumulate((q[scanning, j6] - start) * np.sign(end - start or 1.0))
+    stations = sorted({int(k) for k in np.asarray(run.profile).ravel()}) if n > 1 else []
+
+    def reached(fraction: float) -> float:
+        k = int(np.searchsorted(travel, fraction * abs(end - start) - 1e-9))
+        return float(t[scanning[min(k, len(scanning) - 1)]])
+
+    return {k: reached(k / (n - 1)) for k in stations if 0 <= k < n}, reached(1.0)
+
+
+def scan_frames(
+    arm: Manipulator, run: ReplacementRun, frame_dt: float, n_frames: int, drawn: list[str]
+) -> dict[str, int]:
+    """``{meshcat path: first animation frame}`` of the scan's nodes: each profile when taken, the fit when complete.
+
+    A frame shows the plan at ``frame * frame_dt``; a node appears at the first frame at or after its time.
+    """
+    per_station, complete = scan_times(arm, run)
+
+    def frame(time: float) -> int:
+        return min(int(np.ceil(time / frame_dt - 1e-9)), n_frames - 1)
+
+    out: dict[str, int] = {}
+    for path in drawn:
+        station = path.rsplit("/", 1)[-1]
+        out[path] = frame(per_station[int(station)] if station.isdigit() and int(station) in per_station else complete)
+    return out
 
 
 def _show_statics(
@@ -135,19 +181,19 @@ def static_page(
         times, states = tuple(float(x) for x in t), tuple(st)
     notes = (
         f"{len(times)} frames, {frame_dt:g} s of plan time each, played at {fps} frames/s and looped; "
-        "controls at the top right (Animations: play, pause, time, speed; Scene: show or hide parts)",
+        "controls at the top right (Animations: play, pause, seek, speed; Scene: show or hide parts)",
     )
     return page_html(window, Overlay(title, legend(arm, scene, run is not None), times, states, fps, notes))
 
 
 def legend(arm: Manipulator, scene: Scene, with_scan: bool = True) -> tuple[LegendEntry, ...]:
-    """Colour legend: the robot's URDF materials, the bushing, the hall, the scan and the fit."""
-    entries = []
+    """Colour legend: the robot (its URDF materials), the bushing, the hall, the scan and the fit."""
     materials = _urdf_materials(arm)
-    if materials:
-        entries.append(
-            LegendEntry("robot (" + ", ".join(n for n, _ in materials) + ")", tuple(c for _, c in materials))
-        )
+    entries = [
+        LegendEntry("robot (" + ", ".join(n for n, _ in materials) + ")", tuple(c for _, c in materials))
+        if materials
+        else LegendEntry("robot", _drawn_colors(arm))
+    ]
     entries.append(LegendEntry("bushing (porcelain)", (scene.bushing_color[:3],)))
     groups: dict[str, list] = {}
     for shape in scene.hall_shapes(0.0):
@@ -157,17 +203,24 @@ def legend(arm: Manipulator, scene: Scene, with_scan: bool = True) -> tuple[Lege
         label = first if len(shapes) > 1 else shapes[0].name.replace("_", " ")
         entries.append(LegendEntry(label, colors))
     if with_scan:
-        entries.append(LegendEntry("scanned points", (SCAN_COLOR,), "points"))
-        entries.append(LegendEntry("fitted cylinder and axis (lines)", (FIT_COLOR[:3],), "outline"))
+        entries.append(LegendEntry("scanned points (shown as each profile is taken)", (SCAN_COLOR,), "points"))
+        entries.append(LegendEntry("fitted cylinder and axis (lines, after the scan)", (FIT_COLOR[:3],), "outline"))
         entries.append(LegendEntry("support polygon and centre of mass (statics)", (STATICS_COLOR,), "outline"))
     return tuple(entries)
 
 
 def _urdf_materials(arm: Manipulator) -> list[tuple[str, tuple[float, float, float]]]:
-    """``(name, rgb)`` of the URDF's top-level materials used by a link (empty if the file is not readable)."""
+    """``(name, rgb)`` of the URDF's top-level materials used by a link (empty without readable URDF text).
+
+    Read from the text the model was built from (``arm.urdf_xml``), so a model loaded from a string (a
+    calibrated URDF, or one rooted at the scene frame) has them too; the file ``arm.source`` otherwise.
+    """
     try:
-        root = ET.parse(Path(arm.source)).getroot()
-    except (OSError, ET.ParseError):
+        if arm.urdf_xml is not None:
+            root = ET.fromstring(arm.urdf_xml)
+        else:
+            root = ET.parse(Path(arm.source)).getroot()
+    except (OSError, ValueError, ET.ParseError):
         return []
     used = {m.get("name") for m in root.iter("material") if m.find("color") is None}
     out = []
@@ -182,6 +235,19 @@ def _urdf_materials(arm: Manipulator) -> list[tuple[str, tuple[float, float, flo
         if len(rgb) == 3:
             out.append((str(m.get("name")).replace("_", " "), rgb))
     return out
+
+
+def _drawn_colors(arm: Manipulator) -> tuple[tuple[float, float, float], ...]:
+    """The distinct colours the robot's visual geometry is drawn in (grey when it has none)."""
+    try:
+        visual = arm.geometry_model("visual")
+    except BushingPinError:
+        return ((0.5, 0.5, 0.5),)
+    colors: dict[tuple[float, float, float], None] = {}
+    for o in visual.geometryObjects:
+        r, g, b = (float(c) for c in o.meshColor[:3])
+        colors[(r, g, b)] = None
+    return tuple(colors) or ((0.5, 0.5, 0.5),)
 
 
 def connect(server: MeshcatServer) -> meshcat.Visualizer:

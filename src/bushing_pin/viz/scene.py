@@ -10,9 +10,11 @@ Tree layout (meshcat paths under ``/meshcat``):
   collision checker uses).
 * ``bushing/<part>``: the bushing in its installed pose; the node's transform is
   animated while the hooks carry it and after it is set on the trolley.
-* ``scan/points`` (the scanned point cloud), ``scan/fit`` (the fitted cylinder, drawn as a
-  wireframe so that the porcelain keeps its colour behind it) and ``scan/axis`` (the fitted axis);
-  each can be hidden from the viewer's Scene panel.
+* ``scan/points`` (the scanned point cloud; one child ``scan/points/<station>`` per profile when
+  the stations are known), ``scan/fit`` (the fitted cylinder, drawn as a wireframe so that the
+  porcelain keeps its colour behind it) and ``scan/axis`` (the fitted axis); each can be hidden from
+  the viewer's Scene panel. In an animation each appears at the frame it was measured or fitted
+  (a ``visible`` track, see :meth:`SceneBuilder.animate`), not before.
 * ``statics/polygon`` (the support polygon on the floor) and ``statics/com`` (the whole-system
   centre of mass with its plumb line to the floor), animated with the workflow.
 
@@ -150,14 +152,34 @@ class SceneBuilder:
         ox, oy, oz = offset
         v["/Cameras/default/rotated/<object>"].set_property("position", [ox, oz, -oy])
 
-    def show_scan(self, points: np.ndarray | None = None, fitted: Bushing | None = None) -> None:
-        """Draw the scanned cloud ``(N, 3)`` (m, base frame) and the fitted cylinder."""
+    def show_scan(
+        self, points: np.ndarray | None = None, fitted: Bushing | None = None, profile: np.ndarray | None = None
+    ) -> list[str]:
+        """Draw the scanned cloud ``(N, 3)`` (m, base frame) and the fitted cylinder.
+
+        Args:
+            points: the cloud (m, base frame).
+            fitted: the fitted bushing (its cylinder and axis are drawn).
+            profile: ``(N,)`` station index of each point: one node per station (``scan/points/<k>``),
+                so that an animation can show each profile when it is taken.
+
+        Returns:
+            The meshcat paths drawn (relative to the visualizer's root, e.g. ``"scan/points/12"``).
+        """
+        drawn: list[str] = []
         if points is not None and len(points):
-            pts = np.asarray(points, dtype=np.float32).T
-            col = np.tile(np.array(SCAN_COLOR, dtype=np.float32)[:, None], (1, pts.shape[1]))
-            self.vis["scan"]["points"].set_object(
-                g.Points(g.PointsGeometry(pts, color=col), g.PointsMaterial(size=0.02))
-            )
+            P = np.asarray(points, dtype=np.float32)
+            if profile is None or len(profile) != len(P):
+                groups = {"": np.arange(len(P))}
+            else:
+                stations = np.asarray(profile)
+                groups = {str(int(k)): np.flatnonzero(stations == k) for k in np.unique(stations)}
+            for name, idx in groups.items():
+                pts = P[idx].T
+                col = np.tile(np.array(SCAN_COLOR, dtype=np.float32)[:, None], (1, pts.shape[1]))
+                node = self.vis["scan"]["points"][name] if name else self.vis["scan"]["points"]
+                node.set_object(g.Points(g.PointsGeometry(pts, color=col), g.PointsMaterial(size=0.02)))
+                drawn.append(f"scan/points/{name}" if name else "scan/points")
         if fitted is not None:
             center = fitted.at(0.5 * (fitted.s_tip + fitted.s_flange))
             segments = fit_outline(center, fitted.direction, fitted.radius * 1.02, fitted.length)
@@ -172,6 +194,8 @@ class SceneBuilder:
                 ]
             )
             self.vis["scan"]["axis"].set_object(g.LineSegments(g.PointsGeometry(axis.T.astype(np.float32)), material))
+            drawn += ["scan/fit", "scan/axis"]
+        return drawn
 
     def show_statics(self, polygon: np.ndarray, com: np.ndarray, floor_z: float) -> None:
         """The support polygon on the floor and the centre of mass with its plumb line to the floor.
@@ -228,6 +252,7 @@ class SceneBuilder:
         play: bool = True,
         repetitions: int = 1,
         com: np.ndarray | None = None,
+        appear: dict[str, int] | None = None,
     ) -> int:
         """Send the workflow as a meshcat animation.
 
@@ -236,6 +261,9 @@ class SceneBuilder:
             q: ``(N, nq)`` configurations.
             bushing_poses: ``(N, 4, 4)`` bushing placements relative to its installed pose.
             com: ``(N, 3)`` centre of mass per frame (m, world frame; after :meth:`show_statics`).
+            appear: ``{meshcat path: frame}``: the node is hidden before that frame and shown from it on
+                (e.g. ``{"scan/points/12": 140}``: a profile appears when it is taken); paths relative to
+                the visualizer's root.
             fps: animation frame rate (frames/s); each frame is one sample, so the animation runs
                 ``fps * (t[1] - t[0])`` times faster than the plan.
             play: start playing at once.
@@ -258,6 +286,17 @@ class SceneBuilder:
                     ball, plumb = self._com_transforms(com[k])
                     frame["statics"]["com"]["ball"].set_transform(ball)
                     frame["statics"]["com"]["plumb"].set_transform(plumb)
+        for path, first in (appear or {}).items():
+            first = min(max(int(first), 0), len(q) - 1)
+            node = self.vis
+            for part in path.split("/"):
+                node = node[part]
+            if first > 0:
+                node.set_property("visible", False)  # also hidden before the animation is loaded
+                with anim.at_frame(node, 0) as frame:
+                    frame.set_property("visible", "boolean", False)
+            with anim.at_frame(node, first) as frame:
+                frame.set_property("visible", "boolean", True)
         self.vis.set_animation(anim, play=play, repetitions=repetitions)
         return len(q)
 

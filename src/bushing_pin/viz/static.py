@@ -4,8 +4,9 @@
 drawing into it keeps the scene tree exactly as meshcat's server does (last object, transform and
 properties per path, the animation), so nothing is started that could outlive the command.
 :func:`page_html` packs the tree into one HTML file with meshcat's viewer JavaScript embedded (no
-network use), a title, an overlay with the current state of the workflow and the plan clock, a
-colour legend, the controls panel opened, and looping playback.
+network use), a title, an overlay with the current state of the workflow and the plan clock (the
+page's one clock: meshcat's own animation time, which counts animation seconds, stays a slider to seek
+with but shows no number), a colour legend, the controls panel opened, and looping playback.
 """
 
 from __future__ import annotations
@@ -151,6 +152,9 @@ body { margin: 0; font: 12px/1.3 system-ui, sans-serif; }
 _SCRIPT = """
 (function () {
   var info = JSON.parse(document.getElementById("bp-data").textContent);
+  var stateEl = document.getElementById("bp-state"), clockEl = document.getElementById("bp-clock");
+  var times = info.times, states = info.states, names = info.state_names, total = times.length ?
+      times[times.length - 1] : 0;
   var commands = info.commands;
   for (var i = 0; i < commands.length; i++) {
     var raw = atob(commands[i]);
@@ -164,9 +168,15 @@ _SCRIPT = """
     var folders = viewer.gui.__folders || {};
     if (folders.Scene) folders.Scene.close();
   } catch (e) {}
-  var stateEl = document.getElementById("bp-state"), clockEl = document.getElementById("bp-clock");
-  var times = info.times, states = info.states, names = info.state_names, total = times.length ?
-      times[times.length - 1] : 0;
+  try {  // one clock: the plan's (overlay); meshcat's animation time stays a slider to seek with, without a number
+    var scrub = viewer.animator.time_scrubber;
+    if (scrub && times.length) {
+      scrub.name("seek");
+      var box = scrub.__li.querySelector("input[type=text]");
+      if (box) box.parentElement.style.display = "none";
+      if (scrub.__background) scrub.__background.style.width = "100%";
+    }
+  } catch (e) {}
   window.bushingPin = { frameAt: function () {
       var a = viewer.animator.actions;
       if (!a || !a.length || !times.length) return 0;

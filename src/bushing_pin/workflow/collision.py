@@ -31,21 +31,33 @@ distance from its axis of any distal body (bounding spheres). A pair is
 certified on the interval when ``d(q_k) - delta_ab >= margin`` at either end;
 otherwise the interval is bisected (up to ``max_depth`` times). A sample closer
 than ``margin`` refuses the plan with :class:`~bushing_pin.errors.CollisionError`.
+
+Which samples are evaluated: a segment's samples are refined coarse to fine
+(:mod:`~bushing_pin.workflow.sweep`): the bounds of consecutive intervals add up, so the distances at two
+evaluated samples bound every pair at the samples between them; those a bound settles (clear of the margin,
+and farther than the closest approach found) are not queried. The certificate, the closest approach and the
+bisections are those of evaluating every sample (:meth:`CollisionChecker._check_dense`, the reference); on the
+default plan 595 of 5,356 samples are queried.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import coal
 import numpy as np
 import pinocchio as pin
 
-from bushing_pin.decisions import TIE_RTOL, argbest
 from bushing_pin.errors import CollisionError, InvalidParameter
 from bushing_pin.model import Manipulator, joint_kind
 from bushing_pin.scene.hall import Box, Cylinder, Scene, Shape, Sphere, urdf_ground_z
+from bushing_pin.workflow.sweep import (  # the results and the certification along a path live there
+    Clearance,
+    SegmentCheck,
+    certify_in_order,
+    check_coarse_to_fine,
+    levers_along,
+)
 
 Exclusion = tuple[str, str, str]  #: a pair of geometry names not checked, and why
 
@@ -87,75 +99,6 @@ def _bounding_radius(geom: coal.CollisionGeometry) -> float:
     return float(np.linalg.norm(geom.aabb_local.max_ - geom.aabb_local.min_)) / 2 + float(
         np.linalg.norm(geom.aabb_local.center())
     )
-
-
-@dataclass(frozen=True)
-class Clearance:
-    """Smallest distance seen in a set of samples.
-
-    Attributes:
-        distance: minimum distance (m) over the samples and pairs.
-        pair: the two bodies (geometry names).
-        state, label: where (workflow state and segment).
-        time: time of the sample from the segment start (s).
-        q: ``(nq,)`` configuration at that sample (m, rad).
-    """
-
-    distance: float
-    pair: tuple[str, str]
-    state: str
-    label: str
-    time: float
-    q: tuple[float, ...]
-
-    def to_dict(self) -> dict:
-        """JSON form (SI)."""
-        return {
-            "distance_m": self.distance,
-            "pair": list(self.pair),
-            "state": self.state,
-            "label": self.label,
-            "time_s": self.time,
-            "q": list(self.q),
-        }
-
-
-@dataclass
-class _Work:
-    """What checking one segment has done so far: samples, bisections, largest certified point step (m)."""
-
-    samples: int = 0
-    bisections: int = 0
-    max_step: float = 0.0
-
-
-@dataclass
-class _Closest:
-    """The closest approach found so far: distance (m), pair (geometry indices), time (s), configuration."""
-
-    distance: float
-    pair: tuple[int, int]
-    time: float
-    q: np.ndarray
-
-
-@dataclass(frozen=True)
-class SegmentCheck:
-    """Outcome of checking one segment: minimum clearance and the work done."""
-
-    clearance: Clearance
-    samples: int
-    bisections: int
-    max_step: float = field(default=0.0)
-
-    def to_dict(self) -> dict:
-        """JSON form."""
-        return {
-            "clearance": self.clearance.to_dict(),
-            "samples_checked": self.samples,
-            "bisections": self.bisections,
-            "max_point_step_m": self.max_step,
-        }
 
 
 class CollisionChecker:
@@ -242,6 +185,10 @@ class CollisionChecker:
         self.geom_data = pin.GeometryData(gm)
         self._mode = ""
         self.revolute = np.array([joint_kind(arm.model.joints[j]) == "revolute" for j in range(1, arm.model.njoints)])
+        self._rev = np.flatnonzero(self.revolute)
+        self._moving = np.flatnonzero(self.joint_of > 0)  # bodies on a joint (the hall never moves)
+        self._local = np.array([o.placement.translation for o in gm.geometryObjects])  # in the parent joint (m)
+        self._distal: np.ndarray = np.asarray(self.joint_of[self._moving][None, :] >= self._rev[:, None] + 1)  # (R, G)
         self.static_clearance = self._static_clearance()
         self.excluded = (*self.excluded, *self._floor_contacts)
 
@@ -348,16 +295,11 @@ class CollisionChecker:
         Uses the world joint Jacobian: for a revolute column ``[v; w]`` the axis has direction ``w`` and passes
         through ``w x v``; bodies are bounded by spheres around their geometry placements (``oMg``).
         """
-        J = self.kin.joint_jacobians(q)
-        out = np.ones(self.arm.nq)
-        centres = np.array([o.translation for o in self.geom_data.oMg])
-        for i in np.flatnonzero(self.revolute):
-            v, w = J[:3, i], J[3:, i]
-            distal = self.joint_of >= i + 1
-            rel = centres[distal] - np.cross(w, v)
-            dist = np.linalg.norm(np.cross(rel, w), axis=1) + self.radius_of[distal]
-            out[i] = float(dist.max()) if dist.size else 0.0
-        return out
+        return self.levers_along(np.asarray(q, dtype=float)[None, :])[0]
+
+    def levers_along(self, Q: np.ndarray) -> np.ndarray:
+        """:meth:`_levers` of every configuration of ``Q`` ``(N, nq)``: ``(N, nq)`` (m; 1 for prismatic)."""
+        return levers_along(self, Q)
 
     def _delta(self, qa: np.ndarray, qb: np.ndarray, levers: np.ndarray) -> np.ndarray:
         """Relative displacement bound per pair for the straight joint move ``qa -> qb`` (m)."""
@@ -417,43 +359,21 @@ class CollisionChecker:
         """
         q = np.asarray(q, dtype=float)
         t = np.asarray(t, dtype=float)
-        best = _Closest(np.inf, (0, 0), 0.0, q[0])
-        work = _Work()
+        if len(q) <= 2:
+            return self._check_dense(state, label, t, q, mode)
+        return check_coarse_to_fine(self, state, label, t, q, mode)
 
-        def evaluate(qk: np.ndarray, tk: float) -> tuple[np.ndarray, np.ndarray]:
-            dist = self.distances(qk, mode)
-            work.samples += 1
-            k = argbest(dist, maximise=False)  # equal distances (symmetric pairs): the first pair
-            if dist[k] < best.distance - TIE_RTOL:  # a plateau: its first sample, on every CPU
-                best.distance, best.pair, best.time, best.q = float(dist[k]), tuple(self.pairs[k]), tk, qk.copy()
-            if dist[k] < self.margin:
-                raise self._refusal(state, label, t, q, tk, qk, dist, k, mode)
-            return dist, self._levers(qk)
+    def _check_dense(self, state: str, label: str, t: np.ndarray, q: np.ndarray, mode: str) -> SegmentCheck:
+        """:meth:`check_segment` evaluating every sample (the reference the coarse-to-fine check reproduces)."""
+        return certify_in_order(self, state, label, np.asarray(t, float), np.asarray(q, float), mode)
 
-        def certify(qa, ta, da, la, qb, tb, db, lb, depth):
-            delta = self._delta(qa, qb, np.maximum(la, lb))
-            work.max_step = max(work.max_step, float(delta.max(initial=0.0)))
-            ok = np.maximum(da, db) - delta >= self.margin
-            if ok.all():
-                return
-            if depth >= self.max_depth:
-                k = int(np.flatnonzero(~ok)[0])
-                a, b = (self.names[g] for g in self.pairs[k])
-                raise CollisionError(
-                    f"cannot certify clearance >= {self.margin * 1e3:.1f} mm between {a} and {b} "
-                    f"in state {state}, segment {label!r}, t = {ta:.2f}-{tb:.2f} s"
-                )
-            work.bisections += 1
-            qm, tm = 0.5 * (qa + qb), 0.5 * (ta + tb)
-            dm, lm = evaluate(qm, tm)
-            certify(qa, ta, da, la, qm, tm, dm, lm, depth + 1)
-            certify(qm, tm, dm, lm, qb, tb, db, lb, depth + 1)
 
-        d_prev, l_prev = evaluate(q[0], float(t[0]))
-        for k in range(1, len(q)):
-            d_next, l_next = evaluate(q[k], float(t[k]))
-            certify(q[k - 1], float(t[k - 1]), d_prev, l_prev, q[k], float(t[k]), d_next, l_next, 0)
-            d_prev, l_prev = d_next, l_next
-        a, b = (self.names[g] for g in best.pair)
-        clear = Clearance(best.distance, (a, b), state, label, best.time, tuple(float(x) for x in best.q))
-        return SegmentCheck(clear, work.samples, work.bisections, work.max_step)
+__all__ = [
+    "BUSHING_MODES",
+    "GROUND_SUPPORT_SUFFIXES",
+    "Clearance",
+    "CollisionChecker",
+    "Exclusion",
+    "SegmentCheck",
+    "shape_placement",
+]

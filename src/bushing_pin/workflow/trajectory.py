@@ -234,6 +234,7 @@ def line_path(
     kin.forward_frames(q)
     p0 = d.oMf[fid].translation.copy()
     if deflection is not None:  # the loaded hook is where the nominal FK plus the deflection puts it
+        deflection = _last_call(deflection)  # a sample's last iterate is the next one's first: evaluated once
         p0 = p0 + np.asarray(deflection(q), dtype=float)
     R0 = d.oMf[fid].rotation.copy()
     n = max(2, int(np.ceil(distance / step)) + 1)
@@ -269,6 +270,19 @@ def line_path(
             )
         out[k] = q
     return out, sigma
+
+
+def _last_call(fn):
+    """``fn`` remembering its last argument and value (``q -> (3,)``): the same ``q`` is not evaluated twice."""
+    last: list = [None, None]
+
+    def cached(q: np.ndarray) -> np.ndarray:
+        key = np.asarray(q, dtype=float).tobytes()
+        if key != last[0]:
+            last[0], last[1] = key, np.asarray(fn(q), dtype=float)
+        return last[1]
+
+    return cached
 
 
 def line_move(

@@ -1,0 +1,432 @@
+"""The geometric calibration of a measured campaign file: the recipe ``calibrate fit`` and ``commission`` share.
+
+:func:`fit_campaign` reads the campaign (a tracker export, optionally joined with the controller's joint
+log), screens gross errors, identifies the geometric errors (the full model, or the model chosen by
+K-fold cross-validation), refuses a calibration that fits its own campaign worse than the nominal model with
+its frames fitted, and optionally validates it on a held-out file. Everything in SI units (m, rad).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, cast
+
+import numpy as np
+
+from bushing_pin.calibration import fit_checks
+from bushing_pin.calibration.campaign import Campaign
+from bushing_pin.calibration.chain import Chain
+from bushing_pin.calibration.csvio import ParsedCampaign, read_campaign, read_measured_campaign
+from bushing_pin.calibration.export import ROOT_LINK, calibrated_urdf
+from bushing_pin.calibration.exports import ExportConvention
+from bushing_pin.calibration.gross import GROSS_SIGMAS, MAX_GROSS_FRACTION, GrossErrors
+from bushing_pin.calibration.identify import CalibrationResult, FitOptions, identify
+from bushing_pin.calibration.noise import before_and_after, estimate_noise, noise_warnings, screen_and_estimate
+from bushing_pin.calibration.residuals import Noise
+from bushing_pin.calibration.validate import ValidationReport, held_out_errors, validate
+from bushing_pin.errors import CalibrationRefused, InvalidParameter
+from bushing_pin.model import TOOL_FRAME
+from bushing_pin.verdict import Verdict, judge
+
+PathLike = str | os.PathLike[str]
+PROVISIONAL = Noise()  #: the noise a campaign is screened with before its own is estimated (0.05 mm, 0.1 mrad)
+
+
+@dataclass(frozen=True)
+class CampaignOptions:
+    """How a campaign file is read and fitted (the options of ``calibrate fit``; SI).
+
+    Attributes:
+        markers: the measured frames / markers in column order (``--frame`` / ``--marker``).
+        joints: the controller's joint log to join with the tracker export (``--joints``), or ``None``.
+        join: the join key, ``"pose"`` or ``"time"`` (``None``: pose if both files have it).
+        join_tolerance: largest time difference when joining by time (s).
+        units: unit of the positions in the file (``"m"``, ``"mm"``, ``"cm"``).
+        fixed: values of joints the file has no column for (m, rad).
+        convention: the controller's export conventions of the campaign, the joint log and the held-out
+            file (degrees, joint-name map, coupled joints, quaternion order; :mod:`~bushing_pin.calibration.exports`).
+        sigma: the tracker's position noise per axis (m), or ``None``: estimated from the campaign
+            (:func:`~bushing_pin.calibration.noise.estimate_noise`, robust), and reported.
+        sigma_rot: its orientation noise per axis for pose data (rad), or ``None``: estimated likewise.
+        cv: K of the K-fold cross-validation that chooses the model, or ``None`` (the full model).
+        cv_rule: ``"one_se"`` or ``"min"``.
+        candidates: extra candidate models ``NAME=PATTERN[,PATTERN]``.
+        map: also the full model with a Gaussian prior (strength by CV).
+        loss: the robust loss (``"linear"``: least squares).
+        f_scale: the robust loss's knee (sigmas).
+        root_link: the name of the measurement frame's root link in the calibrated URDF.
+    """
+
+    markers: tuple[str, ...] = (TOOL_FRAME,)
+    joints: Path | None = None
+    join: str | None = None
+    join_tolerance: float = 0.05
+    units: str = "m"
+    fixed: dict[str, float] = field(default_factory=dict)
+    convention: ExportConvention = field(default_factory=ExportConvention)
+    sigma: float | None = None
+    sigma_rot: float | None = None
+    cv: int | None = None
+    cv_rule: str = "one_se"
+    candidates: tuple[str, ...] = ()
+    map: bool = False
+    loss: str = "linear"
+    f_scale: float = 3.0
+    root_link: str = ROOT_LINK
+
+    def __post_init__(self) -> None:
+        if (self.candidates or self.map) and self.cv is None:
+            raise InvalidParameter(
+                "--candidate and --map need --cv K (the candidates are compared by cross-validation)"
+            )
+
+    @property
+    def noise(self) -> Noise:
+        """The stated noise model (0.05 mm / 0.1 mrad where not stated: the start of the estimate)."""
+        return Noise(
+            sigma=PROVISIONAL.sigma if self.sigma is None else self.sigma,
+            sigma_rot=PROVISIONAL.sigma_rot if self.sigma_rot is None else self.sigma_rot,
+        )
+
+    @classmethod
+    def from_dict(cls, d: dict) -> CampaignOptions:
+        """The inverse of :meth:`to_dict`."""
+        return cls(
+            markers=tuple(d["markers"]),
+            joints=None if d["joints"] is None else Path(d["joints"]),
+            join=d["join"],
+            join_tolerance=float(d["join_tolerance_s"]),
+            units=str(d["units"]),
+            fixed={str(k): float(v) for k, v in d["fixed_joints"].items()},
+            convention=ExportConvention.from_dict(d.get("export_convention")),
+            sigma=None if d["sigma_m"] is None else float(d["sigma_m"]),
+            sigma_rot=None if d["sigma_rot_rad"] is None else float(d["sigma_rot_rad"]),
+            cv=d["cv"],
+            cv_rule=str(d["cv_rule"]),
+            candidates=tuple(d["candidates"]),
+            map=bool(d["map"]),
+            loss=str(d["loss"]),
+            f_scale=float(d["f_scale"]),
+        )
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready (SI)."""
+        return {
+            "markers": list(self.markers),
+            "joints": None if self.joints is None else str(self.joints),
+            "join": self.join,
+            "join_tolerance_s": self.join_tolerance,
+            "units": self.units,
+            "fixed_joints": dict(self.fixed),
+            "export_convention": self.convention.to_dict(),
+            "sigma_m": self.sigma,
+            "sigma_rot_rad": self.sigma_rot,
+            "cv": self.cv,
+            "cv_rule": self.cv_rule,
+            "candidates": list(self.candidates),
+            "map": self.map,
+            "loss": self.loss,
+            "f_scale": self.f_scale,
+        }
+
+
+@dataclass(frozen=True)
+class CampaignFit:
+    """A fitted campaign (belief only; SI).
+
+    Attributes:
+        chain: the nominal chain of the measured markers.
+        parsed: what the reader found (held joints, ignored columns, file lines).
+        campaign: the measurements kept after the gross-error screen.
+        result: the identification (the chosen model).
+        nominal: the nominal joints with only the base and marker frames fitted (the fair "before").
+        selection: the cross-validation, or ``None``.
+        gross: the gross-error screen (``None`` for distances).
+        validation: the held-out validation, or ``None``.
+        report: the JSON report of ``calibrate fit`` (campaign, result, identifiability, screen, selection).
+        urdf_xml: the nominal URDF text the chain was built from.
+        source: the campaign file.
+        root_link: the calibrated URDF's root link (the measurement frame).
+        ranks: the identifiability at the estimate (:func:`~bushing_pin.calibration.diagnosis.rank_report`).
+        noise: the ``noise`` key of the report: the noise used, whether stated or estimated, and the estimate.
+        before_after: the ``before_after`` key: RMS of the nominal model with its frames fitted and of the
+            calibrated model on the same measurements (m).
+        warnings: what the user must read (the stated noise does not fit, too many outlier flags, ...).
+        verdict: the self-checks (:mod:`~bushing_pin.calibration.fit_checks`; suspect only with accept_suspect).
+    """
+
+    chain: Chain
+    parsed: ParsedCampaign
+    campaign: Campaign
+    result: CalibrationResult
+    nominal: CalibrationResult
+    selection: Any
+    gross: GrossErrors | None
+    validation: ValidationReport | None
+    report: dict
+    urdf_xml: str
+    source: Path
+    root_link: str = ROOT_LINK
+    ranks: Any = None
+    noise: dict = field(default_factory=dict)
+    before_after: dict = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
+    verdict: Verdict | None = None
+
+    def urdf(self, comment: str | None = None) -> str:
+        """The calibrated URDF text (root: the measurement frame)."""
+        if comment is None:
+            sel = self.selection
+            comment = f"calibrated by bushing-pin from {self.source.name}" + (
+                f", model {sel.chosen} chosen by {sel.folds}-fold cross-validation" if sel is not None else ""
+            )
+        return calibrated_urdf(self.urdf_xml, self.chain, self.result.layout, self.result.x, self.root_link, comment)
+
+    @property
+    def sigma(self) -> float:
+        """The tracker's position noise per axis the fit used (m): stated, or estimated from the campaign."""
+        return float(self.noise.get("sigma_m", PROVISIONAL.sigma))
+
+    @property
+    def quality(self) -> dict[str, object]:
+        """The quality verdict: ``ok`` when converged with a variance factor in [1/4, 4] (the noise model fits)."""
+        c, vf = self.result.convergence, self.result.variance_factor
+        notes = []
+        if not c.success:
+            notes.append(f"solver not converged ({c.message})")
+        if not 0.25 <= vf <= 4.0:
+            notes.append(f"variance factor {vf:.3g} outside [0.25, 4]: the stated tracker noise does not fit")
+        if self.validation is not None and self.validation.ratio > 3.0:
+            notes.append(f"held-out RMS {self.validation.ratio:.3g} x the Cramer-Rao floor")
+        notes.extend(self.warnings)
+        if self.verdict is not None and not self.verdict.trusted:
+            notes.append(self.verdict.summary())
+        return {"verdict": "ok" if not notes else "suspect", "notes": notes, "variance_factor": vf}
+
+
+def fit_campaign(
+    measurements: PathLike,
+    urdf: PathLike,
+    options: CampaignOptions | None = None,
+    *,
+    held_out: PathLike | None = None,
+    progress: Callable[[int], object] | None = None,
+    held_out_units: str | None = None,
+    accept_suspect: bool = False,
+) -> CampaignFit:
+    """Read, screen, identify (and select), refuse if worse, validate: one campaign file.
+
+    Args:
+        measurements: the campaign CSV (or the tracker export when ``options.joints`` is given).
+        urdf: the nominal URDF file.
+        options: reading and fitting options.
+        held_out: a held-out campaign CSV to validate against.
+        progress: called with 1 after each cross-validated candidate.
+        held_out_units: unit of the held-out file (``None``: its header's ``# units: mm``, else metres).
+        accept_suspect: a failed self-check is a loud warning and the verdict goes into the report.
+
+    Raises:
+        Untrustworthy: a self-check failed (:mod:`~bushing_pin.calibration.fit_checks`: a campaign whose
+            magnitudes suggest another unit, convergence, variance factor, standard errors, residual structure).
+        MalformedFile: a file that cannot be read.
+        CalibrationRefused: the solver did not converge, or the calibration predicts its own campaign or the
+            held-out file worse than the nominal model with its frames fitted.
+        InvalidParameter: inconsistent options.
+    """
+    from bushing_pin.urdf_read import load_model
+
+    options = options or CampaignOptions()
+    measurements, urdf = Path(measurements), Path(urdf)
+    chain = Chain(load_model(urdf), list(options.markers) or [TOOL_FRAME])
+    if options.joints is not None:
+        from bushing_pin.calibration.join import join_campaign
+
+        parsed = join_campaign(
+            measurements,
+            options.joints,
+            chain,
+            key=options.join,
+            tolerance=options.join_tolerance,
+            units=options.units,
+            fixed=options.fixed,
+            convention=options.convention,
+        )
+    else:
+        parsed = read_campaign(
+            measurements, chain, units=options.units, fixed=options.fixed, convention=options.convention
+        )
+    campaign = parsed.measured(measurements)
+    unit_checks = [fit_checks.campaign_unit_check(chain, campaign, options.units, "--units", "campaign")]
+    fit_checks.refuse_unit(unit_checks[0], accept_suspect)
+    fit_options = FitOptions(loss=cast(Any, options.loss), f_scale=options.f_scale)
+    noise, gross, estimate = screen_and_estimate(chain, campaign, options.sigma, options.sigma_rot, fit_options)
+    gross_report = None if gross is None else gross_errors_report(gross, campaign, parsed.lines)
+    if gross is not None and gross.dropped:
+        campaign = campaign.subset(gross.kept)
+    selection = None
+    if options.cv is not None:
+        from bushing_pin.calibration.selection import DEFAULT_CANDIDATES, MAP_CANDIDATE, parse_candidate, select_model
+
+        candidates = [*DEFAULT_CANDIDATES, *(parse_candidate(t) for t in options.candidates)]
+        candidates += [MAP_CANDIDATE] if options.map else []
+        selection, result = select_model(
+            chain,
+            campaign,
+            noise,
+            k=options.cv,
+            candidates=candidates,
+            options=fit_options,
+            rule=options.cv_rule,
+            progress=progress,
+        )
+    else:
+        result = identify(chain, campaign, noise, fit_options)
+    from bushing_pin.calibration.diagnosis import rank_report
+
+    ranks = rank_report(chain, result, campaign)
+    report: dict[str, object] = {
+        "campaign": {
+            "file": str(measurements),
+            **campaign.to_dict(),
+            "held_joints": list(parsed.held_joints),
+            "ignored_columns": list(parsed.ignored_columns),
+            "export_convention": options.convention.to_dict(),
+        },
+        **result.to_dict(),
+        "identifiability_at_estimate": ranks.to_dict(),
+    }
+    if gross_report is not None:
+        report["gross_errors"] = gross_report
+    if selection is not None:
+        report["model_selection"] = selection.to_dict()
+    nominal = identify(
+        chain,
+        campaign,
+        noise,
+        FitOptions(
+            loss=cast(Any, options.loss),
+            f_scale=options.f_scale,
+            groups=("base", "tool"),
+            raise_on_failure=False,
+            refit_inliers=False,
+        ),
+    )
+    refuse_if_worse_on_campaign(chain, result, nominal, campaign)
+    before_after = before_and_after(chain, result, nominal, campaign)
+    report["before_after"] = before_after
+    likely = estimate if estimate is not None else estimate_noise(chain, campaign, result.x, result.base_indices.size)
+    stated = options.sigma is not None and (options.sigma_rot is not None or campaign.measurement != "pose")
+    warnings = noise_warnings(result, campaign.n_measurements, likely) if stated else []
+    noise_report = {
+        "source": "stated"
+        if stated
+        else "estimated"
+        if options.sigma is None
+        else "position stated, rotation estimated",
+        "sigma_m": noise.sigma,
+        "sigma_rot_rad": noise.sigma_rot if campaign.measurement == "pose" else None,
+        "estimate": likely.to_dict(),
+    }
+    report["noise"] = noise_report
+    report["warnings"] = list(warnings)
+    validation = None
+    if held_out is not None:
+        held_out, unit = Path(held_out), fit_checks.held_out_unit(held_out, held_out_units)
+        reference = read_measured_campaign(
+            held_out, chain, units=unit, fixed=options.fixed, convention=options.convention
+        )
+        unit_checks.append(fit_checks.campaign_unit_check(chain, reference, unit, "--held-out-units", "held-out file"))
+        fit_checks.refuse_unit(unit_checks[-1], accept_suspect)
+        validation = validate(chain, result, campaign, reference, nominal=nominal)
+        if validation.rms_calibrated > validation.rms_nominal:
+            raise CalibrationRefused(
+                f"calibration refused, nothing written: it predicts {held_out.name} worse (RMS "
+                f"{validation.rms_calibrated * 1e3:.4g} mm) than the nominal model with its frames fitted "
+                f"({validation.rms_nominal * 1e3:.4g} mm); check both files (joints, units, gross errors)"
+            )
+        report["validation"] = {
+            "file": str(held_out),
+            "nominal_model": "nominal joints, base frame and markers fitted",
+            **validation.to_dict(),
+        }
+    checks = unit_checks + fit_checks.calibration_checks(chain, campaign, result, fit_options, sigma_stated=stated)
+    trust = judge(fit_checks.ESTIMATOR, checks, accept_suspect=accept_suspect)
+    report["verdict"] = trust.to_dict()
+    return CampaignFit(
+        chain,
+        parsed,
+        campaign,
+        result,
+        nominal,
+        selection,
+        gross,
+        validation,
+        report,
+        urdf.read_text(encoding="utf-8"),
+        measurements,
+        options.root_link,
+        ranks,
+        noise_report,
+        before_after,
+        tuple(warnings),
+        trust,
+    )
+
+
+def refuse_if_worse_on_campaign(
+    chain: Chain, result: CalibrationResult, nominal: CalibrationResult, campaign: Campaign
+) -> None:
+    """:class:`CalibrationRefused` when the calibration fits its own campaign worse than the frames-only fit.
+
+    Both are judged on the calibration's inliers (all measurements if it flagged every one); the full model
+    contains the frames-only one, so a converged fit is never worse there (1e-6 relative: solver tolerance).
+    """
+    if not result.convergence.success:
+        raise CalibrationRefused(
+            f"calibration refused, nothing written: the solver did not converge ({result.convergence.message})"
+        )
+    e_cal, _ = held_out_errors(chain, result.layout, result.x, campaign)
+    e_nom, _ = held_out_errors(chain, nominal.layout, nominal.x, campaign)
+    rows = np.setdiff1d(np.arange(campaign.n_measurements), np.array(result.outliers, dtype=int))
+    rows = rows if rows.size else np.arange(campaign.n_measurements)
+    rms_cal, rms_nom = (float(np.sqrt(np.mean(e[rows] ** 2))) for e in (e_cal, e_nom))
+    if rms_cal > rms_nom * (1 + 1e-6) + 1e-12:
+        raise CalibrationRefused(
+            f"calibration refused, nothing written: it fits its own campaign worse (RMS {rms_cal * 1e3:.4g} mm over "
+            f"{rows.size} measurements) than the nominal model with its frames fitted ({rms_nom * 1e3:.4g} mm)"
+        )
+
+
+def gross_errors_report(gross: GrossErrors, campaign: Campaign, lines: Sequence[int]) -> dict:
+    """The ``gross_errors`` key of the report: method, threshold and every dropped measurement (SI)."""
+
+    def where(k: int) -> dict:
+        return {"line": lines[k]} if lines else {"measurement": k}
+
+    def configuration(c: int) -> str:
+        k = int(np.flatnonzero(campaign.config == c)[0])
+        return f"line {lines[k]}" if lines else f"configuration {c}"
+
+    dropped = []
+    for i, k in enumerate(gross.dropped):
+        dropped.append(
+            {
+                **where(k),
+                "marker": campaign.markers[campaign.marker[k]],
+                "residual_m": gross.residual_m[i],
+                "sigmas": gross.sigmas[i],
+                "why": gross.why(i, configuration),
+            }
+        )
+    return {
+        "method": "LMedS frames registration, graduated Cauchy fit of the full model, reweighted least squares",
+        "screened": gross.n,
+        "threshold_sigmas": GROSS_SIGMAS,
+        "threshold_m": gross.threshold_m,
+        "scale_sigmas": gross.scale,
+        "max_fraction": MAX_GROSS_FRACTION,
+        "dropped": dropped,
+    }
