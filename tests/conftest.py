@@ -41,6 +41,38 @@ def screw_model(arm: Manipulator) -> ScrewModel:
     return ScrewModel.from_pinocchio(arm.model, TOOL_FRAME)
 
 
+#: Debian's Chromium, driven by Playwright (never `playwright install`), and its flags for a headless,
+#: offline run.
+CHROMIUM = "/usr/bin/chromium"
+ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--enable-unsafe-swiftshader",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
+
+
+@pytest.fixture(scope="module")
+def browser():
+    """A headless Chromium (skips when playwright or Debian's chromium is missing)."""
+    sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
+    if not os.access(CHROMIUM, os.X_OK):
+        pytest.skip(f"{CHROMIUM} is not installed (.ci/run installs Debian's chromium)")
+    pw = sync_api.sync_playwright().start()
+    try:
+        b = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+    except Exception as exc:
+        pw.stop()
+        pytest.skip(f"chromium cannot be launched: {exc}")
+    yield b
+    b.close()
+    pw.stop()
+
+
 @pytest.fixture
 def rng() -> np.random.Generator:
     """A seeded generator (every test gets the same stream)."""

@@ -28,6 +28,7 @@ from dataclasses import dataclass, fields
 
 from bushing_pin.dimensions import Cylinder, ManipulatorSpec, Supports
 from bushing_pin.errors import BushingPinError, InvalidParameter, MalformedFile
+from bushing_pin.urdf_checks import attribute_number
 
 #: XML namespace of the extension block (a name, never fetched).
 NAMESPACE = "https://bushing-pin.invalid/urdf/equipment"
@@ -100,15 +101,15 @@ def read_equipment(root: ET.Element, source: str) -> Equipment | None:
         _only(el, {"joint", "bore", "rod", "count"}, what)
         if not joint or joint in cylinders:
             raise MalformedFile(f"{what}: every cylinder needs a joint name of its own")
-        count = _number(el, "count", what)
+        count = attribute_number(el, "count", what)
         if count != int(count):
             raise MalformedFile(f"{what}: count = {count:g} must be a whole number >= 1")
-        cylinders[joint] = Cylinder(_number(el, "bore", what), _number(el, "rod", what), int(count))
+        cylinders[joint] = Cylinder(attribute_number(el, "bore", what), attribute_number(el, "rod", what), int(count))
     try:
         return Equipment(
-            Supports(**{name: _number(sup, name, f"{where} supports") for name in _SUPPORT_FIELDS}),
+            Supports(**{name: attribute_number(sup, name, f"{where} supports") for name in _SUPPORT_FIELDS}),
             cylinders,
-            _number(hyd, "pressure_rating", f"{where} hydraulics"),
+            attribute_number(hyd, "pressure_rating", f"{where} hydraulics"),
         )
     except MalformedFile:
         raise
@@ -141,19 +142,6 @@ def _only(el: ET.Element, allowed: set[str], where: str) -> None:
     unknown = sorted(set(el.attrib) - allowed)
     if unknown:
         raise MalformedFile(f"{where}: unknown attribute {_quote(unknown[0])}; allowed: {', '.join(sorted(allowed))}")
-
-
-def _number(el: ET.Element, name: str, where: str) -> float:
-    raw = el.get(name)
-    if raw is None:
-        raise MalformedFile(f"{where}: attribute {name!r} is missing")
-    try:
-        value = float(raw)
-    except ValueError:
-        raise MalformedFile(f"{where}: {name} = {_quote(raw)} is not a number") from None
-    if not math.isfinite(value):
-        raise MalformedFile(f"{where}: {name} = {_quote(raw)} is not a finite number")
-    return value
 
 
 def _quote(text: str | None) -> str:

@@ -106,8 +106,8 @@ def _check_joint(joint: ET.Element, source: str) -> None:
     limit = joint.find("limit")
     if kind in _LIMIT_JOINTS and limit is not None:
         unit = "rad" if kind == "revolute" else "m"
-        lower = _scalar(limit, "lower", f"{where} limit", 0.0)
-        upper = _scalar(limit, "upper", f"{where} limit", 0.0)
+        lower = attribute_number(limit, "lower", f"{where} limit", 0.0)
+        upper = attribute_number(limit, "upper", f"{where} limit", 0.0)
         if lower > upper:
             raise MalformedFile(
                 f"{where}: lower limit {lower:.6g} {unit} > upper limit {upper:.6g} {unit}; need lower <= upper"
@@ -116,12 +116,12 @@ def _check_joint(joint: ET.Element, source: str) -> None:
 
 def _check_inertial(inertial: ET.Element, where: str) -> None:
     mass_el = inertial.find("mass")
-    mass = 0.0 if mass_el is None else _scalar(mass_el, "value", f"{where} mass", None)
+    mass = 0.0 if mass_el is None else attribute_number(mass_el, "value", f"{where} mass", None)
     if mass < 0.0:
         raise MalformedFile(f"{where}: mass {mass:.6g} kg is negative; need a mass >= 0 kg")
     el = inertial.find("inertia")
     names = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
-    v = {n: 0.0 if el is None else _scalar(el, n, f"{where} inertia", 0.0) for n in names}
+    v = {n: 0.0 if el is None else attribute_number(el, n, f"{where} inertia", 0.0) for n in names}
     inertia = np.array([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]])
     scale = float(np.abs(inertia).max())
     if mass == 0.0:
@@ -167,7 +167,8 @@ def _package_paths() -> list[str]:
     return out
 
 
-def _scalar(el: ET.Element, attr: str, where: str, default: float | None) -> float:
+def attribute_number(el: ET.Element, attr: str, where: str, default: float | None = None) -> float:
+    """The finite number in attribute ``attr`` of ``el`` (``default`` when absent; none: a refusal naming ``where``)."""
     raw = el.get(attr)
     if raw is None:
         if default is None:

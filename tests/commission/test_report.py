@@ -9,7 +9,6 @@ from __future__ import annotations
 import hashlib
 import html
 import json
-import os
 import re
 from pathlib import Path
 
@@ -20,8 +19,6 @@ from bushing_pin.commission.record import OUTPUT_FILES
 from bushing_pin.commission.report import report_html
 from bushing_pin.commission.world_files import write_world_files
 
-CHROMIUM = "/usr/bin/chromium"
-ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader", "--disable-background-networking"]
 #: The section ids of the page, in the order the engineer reads them.
 SECTIONS = ("decision", "p-hit", "budget", "calibration", "hand-eye", "cylinder-fit", "states", "animation", "inputs")
 
@@ -117,22 +114,6 @@ def test_report_says_no_go_and_names_the_missing_hand_eye():
     assert "62.000 %" in page and "&gt; 99.700 %" in page  # every draw hit: the rule-of-three bound
     assert "only &lt;3 of 4" in page and "<3" not in page  # a note is escaped
     assert "<img" not in page and "<iframe" not in page  # no figure given, none drawn
-
-
-@pytest.fixture(scope="module")
-def browser():
-    sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
-    if not os.access(CHROMIUM, os.X_OK):
-        pytest.skip(f"{CHROMIUM} is not installed (.ci/run installs Debian's chromium)")
-    pw = sync_api.sync_playwright().start()
-    try:
-        b = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-    except Exception as exc:
-        pw.stop()
-        pytest.skip(f"chromium cannot be launched: {exc}")
-    yield b
-    b.close()
-    pw.stop()
 
 
 @pytest.mark.browser
