@@ -150,13 +150,14 @@ def _rate(t: Timing) -> str:
     return f"{float(f'{t.rate:.3g}'):,.0f}"
 
 
-def table(rows: Sequence[Timing], reference: Timing, unit: str = "configurations") -> str:
+def table(rows: Sequence[Timing], reference: Timing, unit: str = "configurations", item: str = "item") -> str:
     """Markdown table: median time per item, rate, and the speed-up relative to ``reference``.
 
-    The speed-up column is the median over the runs of ``reference / row`` with its range.
+    The speed-up column is the median over the runs of ``reference / row`` with its range; ``item`` names the
+    unit of work in the time column's header ("configuration", "solve").
     """
     lines = [
-        f"| method | time per item (median) | {unit}/s | speed-up: median (range) |",
+        f"| method | time per {item} (median) | {unit}/s | speed-up: median (range) |",
         "|---|---:|---:|---:|",
     ]
     for r in rows:

@@ -37,7 +37,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from benchmarks._timing import Case, Timing, interleaved, machine, table
+from benchmarks._results import Results, add_write_option, published
+from benchmarks._timing import Case, Timing, interleaved, table
 from bushing_pin.budget import (
     CommissioningSettings,
     MonteCarloRun,
@@ -60,7 +61,7 @@ def speed(settings: CommissioningSettings, trials: int, runs: int) -> str:
         Case(f"ProcessPoolExecutor, {cores} processes", lambda: monte_carlo(trials, settings, workers=cores), trials),
     ]
     rows = interleaved(cases, runs=runs, warmup=False)
-    return table(rows, rows[0], unit="trials")
+    return table(rows, rows[0], unit="trials", item="trial")
 
 
 _TRIALS = """
@@ -153,7 +154,7 @@ def trial_against(rev: str, trials: int, runs: int, expected) -> str:
     ok = np.logical_and.reduce([np.isfinite(e).all(axis=(1, 2, 3)) for e in every.values()])
     dropped = f"\n{int((~ok).sum())} seeds failed in some variant, dropped from all" if not ok.all() else ""
     agree = _agreement(expected, {k: e[ok] for k, e in every.items()}) + dropped
-    return table(rows, rows[0], unit="trials") + "\n\n" + agree
+    return table(rows, rows[0], unit="trials", item="trial") + "\n\n" + _fenced(agree)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -170,19 +171,35 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--tight", type=float, default=1.5e-4, help="a tight clearance to compare p_hit at (m)")
     p.add_argument("--save", default=None, help="write the trials' errors (m) to this .npz")
     p.add_argument("--load", default=None, help="validate the trials of this .npz (from --save) instead of running")
+    add_write_option(p)
     args = p.parse_args(argv)
+    runs = f"{args.trials:,} validation trials"
+    if args.speed_trials:
+        runs += f"; speed: {args.runs} interleaved runs of {args.speed_trials} trials"
+    if args.trial_runs:
+        runs += f"; one trial: {args.trial_runs} interleaved runs of {args.trial_trials} trials"
+    with published("bench_budget", write=args.write, runs=runs, argv=argv) as res:
+        return _run(args, res)
+
+
+def _fenced(text: str) -> str:
+    """A fixed-width table as a Markdown code block."""
+    return f"```text\n{text}\n```"
+
+
+def _run(args: argparse.Namespace, res: Results) -> int:
+    """The parts of :func:`main`, printed (the validation into its own results section)."""
     settings = CommissioningSettings(profiler_sigma=args.profiler_noise)
-    print(machine())
     prepared = prepare(Manipulator.from_urdf(), settings)
     c, _ = simulate_commissioning(prepared, 0)
     budget = budget_of(c)  # seed 0's commissioning: its decision
     sets = world_sources(prepared, range(args.worlds))  # what new worlds should scatter like
     expected = pooled_budget(sets, budget.clearance)
     if args.trial_runs:
-        print(f"\none trial on one core: {args.against} against the work tree, {args.trial_trials} trials per run")
+        print(f"\nOne trial on one core: {args.against} against the work tree, {args.trial_trials} trials per run:\n")
         print(trial_against(args.against, args.trial_trials, args.trial_runs, expected))
     if args.speed_trials:
-        print(f"\nspeed: {args.speed_trials} trials per run, {args.runs} interleaved runs")
+        print(f"\nSpeed: {args.speed_trials} trials per run, {args.runs} interleaved runs:\n")
         print(speed(settings, args.speed_trials, args.runs))
     if not args.trials and not args.load:
         return 0
@@ -201,25 +218,26 @@ def main(argv: list[str] | None = None) -> int:
             args.save, seeds=run.seeds, errors=run.errors, seconds=run.seconds, workers=run.workers, failed=failed
         )
     wall = run.seconds
+    res.section("validation")
     v = validate_budget(expected, run)
     cov, std = v.worst()
     print(
-        f"\nvalidation: {v.n} trials ({failed} failed), profiler noise {args.profiler_noise * 1e3:g} mm, "
+        f"Validation: {v.n:,} trials ({failed} failed), profiler noise {args.profiler_noise * 1e3:g} mm, "
         f"{run.workers} processes: {wall:.0f} s wall ({v.n / wall:.2f} trials/s, {wall / v.n * 1e3:.0f} ms per trial)"
     )
-    print(f"worst |coverage - 95 %| = {100 * cov:.2f} %, worst |std ratio - 1| = {100 * std:.1f} %")
-    print(v.table())
+    print(f"\nworst |coverage - 95 %| = {100 * cov:.2f} %, worst |std ratio - 1| = {100 * std:.1f} %:\n")
+    print(_fenced(v.table()) + "\n")
     tight = pooled_budget(sets, args.tight)
     hits = validate_budget(tight, run).p_hit
     for hook, p_hit in tight.p_hit.items():
         se = np.sqrt(p_hit * (1 - p_hit) / v.n)
         print(
-            f"p_hit within {args.tight * 1e3:g} mm, {hook}: predicted {100 * p_hit:.2f} %, trials "
+            f"- p_hit within {args.tight * 1e3:g} mm, {hook}: predicted {100 * p_hit:.2f} %, trials "
             f"{100 * hits[hook]:.2f} % (+- {100 * se:.2f} % standard error of {v.n} trials)"
         )
-    print(f"\nthe prediction: pooled over the commissionings of seeds 0-{args.worlds - 1}")
-    print(expected.table())
-    print(f"\nseed 0's commissioning (its decision):\n{budget.table()}")
+    print(f"\nThe prediction, pooled over the commissionings of seeds 0-{args.worlds - 1}:\n")
+    print(_fenced(expected.table()))
+    print(f"\nSeed 0's commissioning (its decision):\n\n{_fenced(budget.table())}\n")
     print(budget.line())
     return 0
 

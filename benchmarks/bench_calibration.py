@@ -38,7 +38,8 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks._timing import Timing, fmt_ratio, fmt_time, machine, speedup
+from benchmarks._results import Results, add_write_option, published
+from benchmarks._timing import Timing, fmt_ratio, fmt_time, speedup
 from bushing_pin import Manipulator
 from bushing_pin.calibration import Chain, FitOptions, Marker, Noise, identify, measure, true_robot, validate
 from bushing_pin.calibration.files.csvio import read_measured_campaign, write_campaign
@@ -306,13 +307,32 @@ def pose_selection(arm, chain, seeds):
     return needed, target, float(np.median(actual["selected"])), float(np.median(actual["random"]))
 
 
+def _tiago_table(fig: _Figaroh | None) -> None:
+    """Print the real-data table (5-fold CV of the TIAGo campaign)."""
+    print("TIAGo motion-capture campaign (real), 5-fold CV, marker 1, the same folds for every method:\n")
+    print("| method | parameters (median) | CV RMS | time per fit (median) |")
+    print("|---|---:|---:|---:|")
+    for name, n, rms, secs in tiago(fig):
+        print(f"| {name} | {n} | {rms * 1e3:.2f} mm | {secs * 1e3:.0f} ms |")
+
+
 def main() -> None:
     """Run the benchmark and print the tables."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=20, help="synthetic seeds (default 20)")
     parser.add_argument("--runs", type=int, default=5, help="interleaved timing runs (default 5)")
     parser.add_argument("--no-tiago", action="store_true", help="skip the real-data section")
+    parser.add_argument("--tiago-only", action="store_true", help="only the real-data section")
+    add_write_option(parser)
     args = parser.parse_args()
+    runs = f"{args.seeds} seeds, {args.runs} interleaved timing runs"
+    if args.tiago_only:
+        runs = "5 folds, every fit timed once"
+    with published("bench_calibration", write=args.write, runs=runs, peers=("figaroh",)) as res:
+        _run(args, res)
+
+
+def _run(args: argparse.Namespace, res: Results) -> None:
     arm = Manipulator.from_urdf()
     chain = Chain.from_manipulator(arm)
     seeds = range(args.seeds)
@@ -323,11 +343,16 @@ def main() -> None:
         peer = f"FIGAROH {figaroh.__version__}" if hasattr(figaroh, "__version__") else "FIGAROH"
     except ImportError as exc:
         fig, peer = None, f"FIGAROH not installed ({exc}; pip install -e '.[bench-calibration]')"
-    print(f"# calibration benchmark ({machine(args.runs)})\n")
-    print(f"## 1. synthetic: {args.seeds} seeds, 50 poses, 0.05 mm, unknown base and tool frames\n")
+    if args.tiago_only:
+        res.section("tiago")
+        _tiago_table(fig)
+        return
     mine = ours(arm, chain, seeds)
     floor = np.median(mine[:, 1])
-    print(f"Cramer-Rao floor (median): {floor * 1e3:.4f} mm\n")
+    print(
+        f"Synthetic campaigns: {args.seeds} seeds, 50 poses, 0.05 mm, unknown base and tool frames; Cramer-Rao floor "
+        f"(median) {floor * 1e3:.4f} mm:\n"
+    )
     print("| position data | held-out RMS (median) | / floor | parameters | fit time (median) |")
     print("|---|---:|---:|---:|---:|")
     print(
@@ -348,7 +373,8 @@ def main() -> None:
             else:
                 print(line)
         print(f"\nFootnote, FIGAROH's default (structural selection):\n{footnote}")
-    print(f"\n## 2. time, {args.runs} interleaved runs (seed 0), ratio = FIGAROH's time / ours: median (range)\n")
+    res.section("time")
+    print(f"Time, {args.runs} interleaved runs (seed 0), ratio = FIGAROH's time / ours: median (range):\n")
     print("| what | bushing-pin | FIGAROH excitation | FIGAROH / bushing-pin |")
     print("|---|---:|---:|---:|")
     for label, a, b in timings(fig, arm, chain, args.runs):
@@ -356,12 +382,10 @@ def main() -> None:
             f"| {label} | {fmt_time(a)} | {fmt_time(b) if fig else '-'} | {fmt_ratio(*speedup(a, b)) if fig else '-'} |"
         )
     if not args.no_tiago:
-        print("\n## 3. TIAGo motion-capture campaign (real), 5-fold CV, marker 1, same folds\n")
-        print("| method | parameters (median) | CV RMS | time per fit (median) |")
-        print("|---|---:|---:|---:|")
-        for name, n, rms, secs in tiago(fig):
-            print(f"| {name} | {n} | {rms * 1e3:.2f} mm | {secs * 1e3:.0f} ms |")
-    print("\n## 4. bushing-pin, other measurements (held-out RMS / Cramer-Rao floor, median)\n")
+        res.section("tiago")
+        _tiago_table(fig)
+    res.section("measurements")
+    print(f"bushing-pin, other measurements: held-out RMS / Cramer-Rao floor, median of {args.seeds} seeds:\n")
     print("| measurement | / floor | parameters | time |")
     print("|---|---:|---:|---:|")
     for kind, outliers, loss in (
@@ -378,7 +402,7 @@ def main() -> None:
         print(f"| {tag} | {ratio:.2f} | {n} | {t:.0f} ms |")
     needed, target, sel, rand = pose_selection(arm, chain, seeds)
     print(
-        f"\npose selection (O1, greedy + exchange, 2000 candidates): {needed} selected poses reach the "
+        f"\nPose selection (O1, greedy + exchange, 2000 candidates): {needed} selected poses reach the "
         f"Cramer-Rao RMS of 50 random poses ({target * 1e3:.4f} mm): {50 - needed} fewer. Actual held-out RMS "
         f"(median over the seeds): {needed} selected {sel * 1e3:.4f} mm, 50 random {rand * 1e3:.4f} mm"
     )

@@ -11,7 +11,8 @@ import argparse
 
 import numpy as np
 
-from benchmarks._timing import Case, interleaved, machine, table
+from benchmarks._results import add_write_option, interleaved_runs, published
+from benchmarks._timing import Case, interleaved, table
 from bushing_pin.description import default_urdf_path
 from bushing_pin.model import Manipulator
 from bushing_pin.scene import load_scene
@@ -23,7 +24,13 @@ def main() -> None:
     """Run the benchmark and print the table."""
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--runs", type=int, default=5, help="interleaved runs (default 5)")
+    add_write_option(parser)
     args = parser.parse_args()
+    with published("bench_collision", write=args.write, runs=interleaved_runs(args.runs)):
+        _run(args)
+
+
+def _run(args: argparse.Namespace) -> None:
     urdf = default_urdf_path()
     arm = Manipulator.from_urdf(urdf)
     scene = load_scene()
@@ -66,9 +73,11 @@ def main() -> None:
         args.runs,
         warmup=False,
     )
-    print(f"# {machine(args.runs)}")
-    print(f"plan: {plan.duration:.0f} s of motion, {len(plan.segments)} segments, {len(checker.pairs)} pairs")
-    print(table([one, cert, bf], reference=bf, unit="plan samples"))
+    print(table([one, cert, bf], reference=bf, unit="plan samples", item="plan sample"))
+    print(
+        f"\nThe default plan: {plan.duration:.0f} s of motion, {len(plan.segments)} segments, "
+        f"{len(checker.pairs)} body pairs."
+    )
 
 
 if __name__ == "__main__":

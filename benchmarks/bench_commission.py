@@ -35,7 +35,8 @@ from unittest import mock
 
 import numpy as np
 
-from benchmarks._timing import Case, fmt, interleaved, machine
+from benchmarks._results import add_write_option, published
+from benchmarks._timing import Case, fmt, interleaved
 from bushing_pin import linalg
 from bushing_pin.commission import commission
 from bushing_pin.commission.world_files import WorldFiles, write_world_files
@@ -133,9 +134,16 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=5, help="interleaved runs (>= 3)")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--dense", action="store_true", help="also time the dense collision check")
+    add_write_option(parser)
     args = parser.parse_args()
     if args.runs < 3:
         parser.error("--runs must be >= 3 (a median with a spread)")
+    with published("bench_commission", write=args.write, runs=f"{args.runs} interleaved runs"):
+        _run(args)
+
+
+def _run(args: argparse.Namespace) -> None:
+    """Time the command and the stages, print the tables."""
     stages: dict[str, list[dict[str, float]]] = defaultdict(list)
     decisions: list[str] = []
     with tempfile.TemporaryDirectory() as folder:
@@ -167,7 +175,6 @@ def main() -> None:
             dense = staged("dense", lambda: mock.patch.object(CollisionChecker, "check_segment", _dense))
             cases.append(Case("the same, dense collision check (before)", dense, 1))
         rows = interleaved(cases, args.runs)
-    print(machine(args.runs))
     print("| run | wall time, s: median (range) |")
     print("|---|---:|")
     for row in rows:
@@ -182,7 +189,7 @@ def main() -> None:
             v = np.array([run.get(label, 0.0) for run in stages[key][-args.runs :]])  # the timed runs
             cells.append(f"{np.median(v):.2f} ({v.min():.2f}-{v.max():.2f})")
         print(f"| {label} | " + " | ".join(cells) + " |")
-    print(f"\ngoal <= 10 s wall on an idle 2-core machine; decisions {sorted(set(decisions))}")
+    print(f"\nGoal <= 10 s wall on an idle 2-core machine; decisions {sorted(set(decisions))}")
 
 
 if __name__ == "__main__":

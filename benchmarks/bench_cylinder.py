@@ -49,7 +49,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from benchmarks._timing import Case, interleaved, machine, table
+from benchmarks._results import add_write_option, published
+from benchmarks._timing import Case, interleaved, table
 from bushing_pin import Manipulator
 from bushing_pin.scan import ProfilerSettings, SweepSettings, add_outliers, cylinder_crlb, fit_cylinder, scan_bushing
 from bushing_pin.scan.noise import range_sigma_factor
@@ -152,8 +153,8 @@ def _noisy(T, U, cos, sigma, k, outliers, rng):
 def accuracy(args) -> None:
     scan, truth, T, U, cos = _paper_geometry(args.misalignment)
     print(
-        f"## accuracy: {scan.n_profiles} profiles, {scan.n_effective} effective, {len(T)} points, boom "
-        f"{args.misalignment} deg off parallel; {args.clouds} clouds for ours, {args.peer_clouds} per peer\n"
+        f"Accuracy: {scan.n_profiles} profiles, {scan.n_effective} effective, {len(T)} points, boom "
+        f"{args.misalignment} deg off parallel; {args.clouds} clouds for ours, {args.peer_clouds} per peer:\n"
     )
     cases = [(0.0002, 0.0, 0.0), (0.0002, 0.03, 0.0), (0.001, 0.0, 0.0), (0.001, 0.03, 0.0)]
     cases += [(0.001, 0.0, 1.0), (0.001, 0.03, 1.0)]
@@ -262,7 +263,8 @@ def _real_methods(P, U, rough_axis, robust_sigma, reference_fit, iterations) -> 
 
 
 def real(args) -> None:
-    print("\n## real scans (tests/data, NOTICE): radius and axis against the independent fit of the same mode\n")
+    args.results.section("real")
+    print("Real scans (tests/data, NOTICE): radius and axis against the independent fit of the same mode:\n")
     cols = ["cloud", "method", "radius (mm)", "vs independent", "axis vs independent (deg)", "median abs residual (mm)"]
     print("| " + " | ".join([*cols, "time/fit (1 run)"]) + " |")
     print("|---|---|---:|---:|---:|---:|---:|")
@@ -295,7 +297,8 @@ def real(args) -> None:
 
 
 def speed(args) -> None:
-    print(f"\n## speed: {machine(args.runs)}; load average {os.getloadavg()[0]:.1f} at the start\n")
+    args.results.section("speed")
+    print(f"Speed, {args.runs} interleaved runs; load average {os.getloadavg()[0]:.1f} at the start.\n")
     _, _, T, U, cos = _paper_geometry(args.misalignment)
     rng = np.random.default_rng(args.seed)
     pts, _ = _noisy(T, U, cos, 0.001, 0.0, 0.0, rng)
@@ -316,7 +319,7 @@ def speed(args) -> None:
         random.seed(args.seed)
         timings = interleaved(cases, runs=args.runs)
         reference = next((t for t in timings if t.name.startswith("pyransac3d")), timings[0])
-        print(f"### {label}\n")
+        print(f"{label}:\n")
         print(table(timings, reference, unit="fits"))
         print()
 
@@ -336,6 +339,7 @@ def main() -> None:
     ap.add_argument("--misalignment", type=float, default=0.5, help="boom yaw error during the scan (deg)")
     ap.add_argument("--seed", type=int, default=2026)
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_write_option(ap)
     args = ap.parse_args()
     parts = {p.strip() for p in args.parts.split(",")}
     unknown = parts - {"accuracy", "real", "speed"}
@@ -343,12 +347,24 @@ def main() -> None:
         ap.error(f"unknown parts {sorted(unknown)}; choose from accuracy, real, speed")
     _, _, T, U, _ = _paper_geometry(args.misalignment)
     fit_cylinder(T, directions=U)  # warm-up (imports, caches)
-    if "accuracy" in parts:
-        accuracy(args)
-    if "real" in parts:
-        real(args)
-    if "speed" in parts:
-        speed(args)
+    said = {
+        "accuracy": f"accuracy: {args.clouds} clouds for ours, {args.peer_clouds} per peer",
+        "real": "real scans: 1 run of each fit",
+        "speed": f"speed: {args.runs} interleaved runs",
+    }
+    runs = "; ".join(text for part, text in said.items() if part in parts)
+    with published("bench_cylinder", write=args.write, runs=runs, peers=PEERS) as res:
+        args.results = res
+        if "accuracy" in parts:
+            accuracy(args)
+        if "real" in parts:
+            real(args)
+        if "speed" in parts:
+            speed(args)
+
+
+#: The peers' distributions (the ``bench-scan`` extra), named with their versions in the header.
+PEERS = ("pyransac3d", "scikit-spatial", "cylinder-fitting")
 
 
 if __name__ == "__main__":

@@ -27,7 +27,8 @@ import argparse
 import numpy as np
 import pinocchio as pin
 
-from benchmarks._timing import RUNS, Case, interleaved, machine, table
+from benchmarks._results import add_write_option, interleaved_runs, published
+from benchmarks._timing import RUNS, Case, interleaved, table
 from bushing_pin import TOOL_FRAME, Manipulator, ScrewModel
 
 
@@ -61,7 +62,13 @@ def main() -> None:
     parser.add_argument("--n", type=int, default=100_000, help="configurations of the vectorised methods")
     parser.add_argument("--n-loop", type=int, default=20_000, help="configurations of the Python loops")
     parser.add_argument("--runs", type=int, default=RUNS, help=f"interleaved runs (default {RUNS})")
+    add_write_option(parser)
     args = parser.parse_args()
+    with published("bench_fk", write=args.write, runs=interleaved_runs(args.runs)):
+        _run(args)
+
+
+def _run(args: argparse.Namespace) -> None:
 
     arm = Manipulator.from_urdf()
     model, data = arm.model, arm.data
@@ -94,11 +101,13 @@ def main() -> None:
     nl, n = len(Ql), args.n
     rows = interleaved(
         [
-            Case("Pinocchio loop, R and p copied into arrays", pin_copied, nl),
-            Case("Pinocchio loop, SE3 kept", pin_se3, nl),
-            Case("Pinocchio loop, one call (framesForwardKinematics, nothing read)", pin_one_call, nl),
-            Case(f"NumPy closed form (Eq. 16-18 corrected), N = {n:,}", lambda: cf(Q), n),
-            Case(f"POE batched `fk_batch`, N = {n:,}", lambda: poe.fk_batch(Q), n),
+            Case("Pinocchio loop, FK + frame placement, R and p copied into arrays", pin_copied, nl),
+            Case("Pinocchio loop, the same, `pin.SE3` kept in a list", pin_se3, nl),
+            Case(
+                "Pinocchio loop, one call per configuration (`framesForwardKinematics`, nothing read)", pin_one_call, nl
+            ),
+            Case(f"plain NumPy closed form (corrected Eq. 16-18), N = {n:,}", lambda: cf(Q), n),
+            Case(f"**POE batched `fk_batch`, N = {n:,}**", lambda: poe.fk_batch(Q), n),
         ],
         args.runs,
     )
@@ -107,10 +116,11 @@ def main() -> None:
     checks = {"POE": poe.fk_batch(Ql), "closed form": cf(Ql)}
     errs = {k: max(np.abs(R - R_out).max(), np.abs(p - p_out).max()) for k, (R, p) in checks.items()}
     errs["SE3 kept"] = max(np.abs(se3[-1].translation - p_out[-1]).max(), np.abs(se3[-1].rotation - R_out[-1]).max())
-    print(f"# FK benchmark: tool pose (rotation + position) of {TOOL_FRAME}")
-    print(f"# {machine(args.runs)}")
-    print("# max difference to the Pinocchio loop: " + ", ".join(f"{k} {v:.1e}" for k, v in errs.items()))
-    print(table(rows, rows[0]))
+    print(table(rows, rows[0], item="configuration"))
+    print(
+        f"\nThe tool pose (rotation and position) of `{TOOL_FRAME}` of the same random configurations; largest "
+        "difference to the Pinocchio loop: " + ", ".join(f"{k} {v:.1e}" for k, v in errs.items()) + "."
+    )
 
 
 if __name__ == "__main__":

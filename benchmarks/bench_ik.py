@@ -40,7 +40,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from benchmarks._timing import RUNS, Case, interleaved, machine, table
+from benchmarks._results import Results, add_write_option, interleaved_runs, published
+from benchmarks._timing import RUNS, Case, interleaved, table
 from bushing_pin import TOOL_FRAME, Manipulator, ScrewModel
 from bushing_pin.ik import NumericIk, solve, solve_batch
 
@@ -219,7 +220,18 @@ def main() -> None:
     parser.add_argument("--n-peer", type=int, default=50, help="targets of the Pinocchio loops and pink")
     parser.add_argument("--runs", type=int, default=RUNS, help=f"interleaved runs (default {RUNS})")
     parser.add_argument("--no-pink", action="store_true", help="skip pink")
+    add_write_option(parser)
     args = parser.parse_args()
+    runs = interleaved_runs(args.runs)
+    with published("bench_ik", write=args.write, runs=runs, peers=PEERS) as res:
+        _run(args, res)
+
+
+#: The peers' distributions (the ``bench-ik`` extra), named with their versions in the header.
+PEERS = ("pin-pink", "qpsolvers", "daqp", "quadprog", "cvxopt")
+
+
+def _run(args: argparse.Namespace, res: Results) -> None:
 
     arm = Manipulator.from_urdf()
     n_all = max(args.n_batch, args.n_single, args.n_peer)
@@ -236,8 +248,12 @@ def main() -> None:
     timings = interleaved(cases, args.runs)
     reference = next(t for t in timings if t.name.startswith("numeric IK"))
 
-    print(f"IK benchmark: {machine(args.runs)}\n")
-    print(table(timings, reference, unit="solves"))
+    print(table(timings, reference, unit="solves", item="solve"))
+    print(
+        "\nTargets from random configurations; the iterative peers start at the middle of the limits; rows are "
+        "`Solver` entries in `benchmarks/bench_ik.py`."
+    )
+    res.section("iterations")
     print(
         "\n| solver | targets | median iterations | mean | 90th percentile | max | converged | "
         "within joint limits (1e-12) | largest limit excess (m or rad) |"
@@ -252,9 +268,9 @@ def main() -> None:
     warm_s = Solver("numeric IK, warm start (q + N(0, 0.02))", None, args.n_single)
     print(_stats(warm_s, [_answer(numeric.solve(P[i], B[i], q0=warm[i])) for i in range(args.n_single)], arm))
     hist = np.bincount([numeric.solve(P[i], B[i]).iterations for i in range(args.n_single)])
-    print("\nnumeric IK iteration histogram (cold start): " + ", ".join(f"{k}: {c}" for k, c in enumerate(hist) if c))
+    print("\nNumeric IK iterations over the cold starts: " + ", ".join(f"{k}: {c}" for k, c in enumerate(hist) if c))
     for n in notes:
-        print(n)
+        print(f"\n{n}")
 
 
 if __name__ == "__main__":

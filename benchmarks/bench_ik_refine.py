@@ -24,7 +24,8 @@ import argparse
 
 import numpy as np
 
-from benchmarks._timing import RUNS, Case, interleaved, machine, table
+from benchmarks._results import add_write_option, interleaved_runs, published
+from benchmarks._timing import RUNS, Case, interleaved, table
 from bushing_pin import TOOL_FRAME, Manipulator, ScrewModel
 from bushing_pin.calibration import Chain, Spreads, true_robot
 from bushing_pin.calibration.files.export import calibrated_urdf
@@ -44,7 +45,13 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=RUNS, help=f"interleaved runs (default {RUNS})")
     ap.add_argument("--n", type=int, default=300, help="targets per scalar row (default 300)")
     ap.add_argument("--n-batch", type=int, default=20_000, help="targets of the batched row (default 20000)")
+    add_write_option(ap)
     args = ap.parse_args()
+    with published("bench_ik_refine", write=args.write, runs=interleaved_runs(args.runs)):
+        _run(args)
+
+
+def _run(args: argparse.Namespace) -> None:
     nominal = Manipulator.from_urdf()
     cal = calibrated_model(nominal)
     rng = np.random.default_rng(0)
@@ -75,12 +82,12 @@ def main() -> None:
         Case("numeric IK from scratch, calibrated model (`NumericIk`)", each(lambda i: numeric.solve(Pc[i], Bc[i])), n),
     ]
     rows = interleaved(cases, args.runs)
-    print(machine(args.runs))
-    print(table(rows, rows[-1], unit="solves"))
+    print(table(rows, rows[-1], unit="solves", item="solve"))
     its = np.array([solve(cal, Pc[i], Bc[i]).refine_iterations for i in range(n)])
     res = solve_batch(cal, Pc, Bc, check=True)
     print(
-        f"\nrefinement iterations over {n} targets: "
+        "\nA calibrated model of the committed URDF, targets from its own FK; refinement iterations over "
+        f"{n} targets: "
         + ", ".join(f"{k}: {c}" for k, c in zip(*np.unique(its, return_counts=True)))
         + f"; batched: {res.reachable.sum()}/{len(res.reachable)} solved, largest residual "
         f"{np.nanmax(res.position_error):.1e} m, {np.nanmax(res.direction_error):.1e} rad"

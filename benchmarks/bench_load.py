@@ -14,7 +14,8 @@ import argparse
 import numpy as np
 import pinocchio as pin
 
-from benchmarks._timing import RUNS, Case, interleaved, machine, table
+from benchmarks._results import add_write_option, interleaved_runs, published
+from benchmarks._timing import RUNS, Case, interleaved, table
 from bushing_pin import TOOL_FRAME, Manipulator
 from bushing_pin.load.fit import default_stiffness
 from bushing_pin.load.iso9283 import JointNoise, LoadSpread, MonteCarlo, pose_stats
@@ -28,7 +29,13 @@ def main() -> None:
     parser.add_argument("--n", type=int, default=100_000, help="samples of the batched run (default 100000)")
     parser.add_argument("--n-loop", type=int, default=20_000, help="samples of the Pinocchio loop (default 20000)")
     parser.add_argument("--runs", type=int, default=RUNS, help=f"interleaved runs (default {RUNS})")
+    add_write_option(parser)
     args = parser.parse_args()
+    with published("bench_load", write=args.write, runs=interleaved_runs(args.runs)):
+        _run(args)
+
+
+def _run(args: argparse.Namespace) -> None:
 
     arm = Manipulator.from_urdf()
     stiffness = default_stiffness(arm)
@@ -61,10 +68,12 @@ def main() -> None:
         ],
         args.runs,
     )
-    print(f"ISO 9283 pose Monte Carlo at the extraction start, hook_tcp ({machine(args.runs)})\n")
-    print(table(rows, rows[0], unit="samples"))
+    print(table(rows, rows[0], unit="samples", item="sample"))
     st = mc.pose(q, args.n, noise, load, spread, rng=0, progress=False)
-    print(f"\nAP = {st.AP * 1e3:.4f} mm, RP = {st.RP * 1e3:.4f} mm from {st.n} samples")
+    print(
+        f"\nISO 9283 pose Monte Carlo at the extraction start, hook_tcp: AP = {st.AP * 1e3:.4f} mm, "
+        f"RP = {st.RP * 1e3:.4f} mm from {st.n:,} samples."
+    )
 
 
 if __name__ == "__main__":

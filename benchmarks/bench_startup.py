@@ -21,7 +21,8 @@ import sys
 
 import numpy as np
 
-from benchmarks._timing import Case, fmt, interleaved, machine
+from benchmarks._results import add_write_option, published
+from benchmarks._timing import Case, fmt, interleaved
 
 
 def _cli(*words: str) -> list[str]:
@@ -55,12 +56,18 @@ def main(argv: list[str] | None = None) -> str:
     """Time every command (interleaved runs) and return the Markdown table."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--runs", type=int, default=9, help="interleaved runs (default 9)")
+    add_write_option(p)
     args = p.parse_args(argv)
+    runs = f"{args.runs} interleaved runs, median and range of each ratio; each a fresh process"
+    with published("bench_startup", write=args.write, runs=runs, argv=argv):
+        return _table(args)
+
+
+def _table(args: argparse.Namespace) -> str:
+    """The table of every command's wall time against ``import pinocchio``."""
     timings = interleaved([Case(name, lambda a=cmd: _run(a), 1) for name, cmd in COMMANDS], runs=args.runs)
     ref = np.asarray(timings[0].samples)
     lines = [
-        f"`python -m benchmarks.bench_startup` ({machine(args.runs)}; each a fresh process):",
-        "",
         "| command | wall time (median) | range | x import pinocchio: median (range) |",
         "|---|---:|---:|---:|",
     ]

@@ -26,7 +26,8 @@ import argparse
 import numpy as np
 import pinocchio as pin
 
-from benchmarks._timing import RUNS, Case, interleaved, machine, table
+from benchmarks._results import add_write_option, interleaved_runs, published
+from benchmarks._timing import RUNS, Case, interleaved, table
 from bushing_pin import Manipulator
 from bushing_pin.scene import load_scene
 from bushing_pin.statics import Payload, Statics
@@ -44,7 +45,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--n", type=int, default=10_000, help="trajectory samples (default 10000)")
     parser.add_argument("--runs", type=int, default=RUNS, help=f"interleaved runs (default {RUNS})")
+    add_write_option(parser)
     args = parser.parse_args()
+    with published("bench_statics", write=args.write, runs=interleaved_runs(args.runs)):
+        _run(args)
+
+
+def _run(args: argparse.Namespace) -> None:
 
     arm = Manipulator.from_urdf()
     statics = Statics(arm)
@@ -118,8 +125,12 @@ def main() -> None:
         ],
         args.runs,
     )
-    print(f"Statics along a {len(Q)}-sample trajectory, 1700 kg on the hooks ({machine(args.runs)})\n")
-    print(table(rows, rows[0], unit="samples"))
+    print(table(rows, rows[0], unit="samples", item="sample"))
+    print(
+        f"\nStatics along a {len(Q):,}-sample trajectory, 1700 kg on the hooks: centre of mass with the fixed base, "
+        "stability margin on the pads, static joint efforts with the payload as `fext`; the loop and the batched "
+        "kernel agree to 1e-9 before timing."
+    )
 
 
 if __name__ == "__main__":

@@ -5,21 +5,23 @@ docs/ (the documentation site; a block may move between them, every document hol
 
 * ``demo-output``: what ``scripts/run`` (``bushing-pin demo``) prints, from a fresh run;
 * ``demo-time``: that run's wall time;
-* ``bench-startup``: the table of ``python -m benchmarks.bench_startup``;
+* ``bench-NAME``: every benchmark table, copied from ``benchmarks/results/bench_NAME.md`` (``_`` in the file
+  name as ``-`` in the block's: ``bench_ik_iterations.md`` fills ``bench-ik-iterations``), which a benchmark
+  writes when run with ``--write``; ``--run NAME ...`` (or ``--run all``) re-runs those benchmarks first, with
+  their default sizes (the peers' benchmarks from ``scripts/bench``'s environment, which has them);
 * ``limits``: the documented range of every bounded option, read from the argument parsers, and the
   limits on files and products of options, read from the modules that enforce them;
 * ``checks``: every estimator's self-checks (check, threshold, why), from ``bushing_pin.verdict.markdown_table``.
 
-Run from the repository root: ``.venv/bin/python scripts/update_readme.py [--only limits checks demo bench]``.
-``tests/test_readme.py`` and ``tests/test_site.py`` fail when the ``limits`` (``checks``) block is stale (the other
-blocks hold timings).
+Run from the repository root: ``.venv/bin/python scripts/update_readme.py [--only limits checks demo bench]
+[--run NAME ...]``. ``tests/test_readme.py`` and ``tests/test_site.py`` fail when the ``limits`` (``checks``) block
+is stale, ``tests/test_docs.py`` when a ``bench-NAME`` block differs from its results file (the demo's blocks
+hold a run's timings).
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
-import io
 import re
 import subprocess
 import sys
@@ -29,6 +31,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
+RESULTS = ROOT / "benchmarks" / "results"
+#: Benchmarks whose peers are installed only in ``scripts/bench``'s environment (``requirements-bench.lock``).
+WITH_PEERS = ("ik", "calibration", "cylinder")
 
 
 def documents() -> list[Path]:
@@ -144,14 +149,55 @@ def demo_run() -> tuple[str, float]:
     return proc.stdout.replace(str(out), "report"), seconds
 
 
-def bench_startup() -> str:
-    """The start-up benchmark's table, as the README shows it."""
-    sys.path.insert(0, str(ROOT))
-    from benchmarks import bench_startup
+def bench_block_name(path: Path) -> str:
+    """The docs block of a results file: ``bench_ik_iterations.md`` -> ``bench-ik-iterations``."""
+    return "bench-" + path.stem.removeprefix("bench_").replace("_", "-")
 
-    with contextlib.redirect_stdout(io.StringIO()):
-        text = bench_startup.main([])
-    return "\n" + text + "\n"
+
+def bench_blocks(folder: Path = RESULTS) -> dict[str, str]:
+    """Block name -> body (the file's text between blank lines) of every ``bench_*.md`` in ``folder``."""
+    return {
+        bench_block_name(p): "\n" + p.read_text(encoding="utf-8").strip("\n") + "\n"
+        for p in sorted(folder.glob("bench_*.md"))
+    }
+
+
+def bench_mismatches(docs: list[Path], folder: Path = RESULTS) -> dict[str, list[str]]:
+    """What differs between the ``bench-*`` blocks of ``docs`` and the results files of ``folder``.
+
+    Returns:
+        ``stale``: blocks whose body is not their file's; ``no file``: blocks without a results file;
+        ``not shown``: results files no document shows. All empty when the docs are current.
+    """
+    files = bench_blocks(folder)
+    shown: dict[str, str] = {}
+    for doc in docs:
+        text = doc.read_text(encoding="utf-8")
+        for name in re.findall(r"<!-- BEGIN (bench-[\w-]+) -->", text):
+            shown[name] = block(text, name)
+    return {
+        "stale": sorted(n for n, body in shown.items() if n in files and body != files[n]),
+        "no file": sorted(set(shown) - set(files)),
+        "not shown": sorted(set(files) - set(shown)),
+    }
+
+
+def benchmarks() -> list[str]:
+    """The names of the benchmarks (``benchmarks/bench_NAME.py``)."""
+    return sorted(p.stem.removeprefix("bench_") for p in (ROOT / "benchmarks").glob("bench_*.py"))
+
+
+def run_benchmarks(names: list[str]) -> None:
+    """Run each benchmark with ``--write`` and its default sizes (the peers' in ``scripts/bench``'s environment)."""
+    for name in benchmarks() if names == ["all"] else names:
+        module = f"benchmarks.bench_{name}"
+        argv = (
+            [str(ROOT / "scripts" / "bench"), "-m", module, "--write"]
+            if name in WITH_PEERS
+            else [sys.executable, "-m", module, "--write"]
+        )
+        print("running " + " ".join(argv), file=sys.stderr)
+        subprocess.run(argv, cwd=ROOT, check=True)
 
 
 def checks_table() -> str:
@@ -168,6 +214,14 @@ def main(argv: list[str] | None = None) -> None:
     """Regenerate the derived blocks (all, or those named by ``--only``) wherever they are."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--only", nargs="+", choices=BLOCKS, default=BLOCKS)
+    p.add_argument(
+        "--run",
+        nargs="+",
+        default=[],
+        choices=[*benchmarks(), "all"],
+        metavar="NAME",
+        help="re-run these benchmarks (or all) with --write before filling the bench blocks (default: none)",
+    )
     args = p.parse_args(argv)
     bodies: dict[str, str] = {}
     if "limits" in args.only:
@@ -179,7 +233,10 @@ def main(argv: list[str] | None = None) -> None:
         bodies["demo-output"] = "\n```\n" + out.rstrip("\n") + "\n```\n"
         bodies["demo-time"] = f"{seconds:.0f} s"
     if "bench" in args.only:
-        bodies["bench-startup"] = bench_startup()
+        run_benchmarks(args.run)
+        bodies.update(bench_blocks())
+    from bushing_pin.io import atomic_write_text
+
     found = dict.fromkeys(bodies, 0)
     for path in documents():
         text = path.read_text(encoding="utf-8")
@@ -189,7 +246,7 @@ def main(argv: list[str] | None = None) -> None:
                 new = replace_block(new, name, body)
                 found[name] += 1
         if new != text:
-            path.write_text(new, encoding="utf-8")
+            atomic_write_text(path, new)
             print(f"updated {path.relative_to(ROOT)}")
     missing = [name for name, n in found.items() if n == 0]
     if missing:

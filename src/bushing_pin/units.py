@@ -94,6 +94,27 @@ def parse_speed(text: str) -> float:
     return parse_quantity(text, "speed")
 
 
+def parse_grade(text: str) -> float:
+    """A floor tilt as a grade (-) from ``"1%"``, ``"0.01"`` or an angle ``"0.5deg"`` (its tangent), in [0, 1).
+
+    Raises:
+        InvalidParameter: neither a grade nor an angle, or outside [0, 100 %).
+    """
+    t = text.strip()
+    try:
+        if t.endswith("%"):
+            grade = float(t[:-1]) / 100.0
+        elif t[-1:].isalpha() or t.endswith("°"):
+            grade = math.tan(parse_angle(t))
+        else:
+            grade = float(t)
+    except (ValueError, InvalidParameter):
+        raise InvalidParameter(f"{text!r} is not a grade (1%, 0.01) or an angle (0.5deg)") from None
+    if not math.isfinite(grade) or not 0.0 <= grade < 1.0:
+        raise InvalidParameter(f"tilt {text!r} must be a grade in [0, 100 %)")
+    return grade
+
+
 def joint_quantity(kind: str) -> str:
     """``"length"`` for a prismatic joint's position, ``"angle"`` for a revolute one."""
     return "angle" if kind == "revolute" else "length"

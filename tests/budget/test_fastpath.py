@@ -104,3 +104,121 @@ def test_bushing_sweep_matches_reference(arm, commissioned, sigma, dropout, expo
     # ranges ~0.5 m through a few products and one sqrt: rounding is ~1e-15 m; 1e-12 fails on any change
     for name in ("points", "true_points", "directions"):
         np.testing.assert_allclose(getattr(fast, name), getattr(ref, name), rtol=0, atol=1e-12, err_msg=name)
+
+
+@pytest.mark.parametrize(("dropout", "exponent"), [(0.0, 0.0), (0.05, 1.0)])
+def test_cylinder_fit_matches_reference(arm, commissioned, dropout, exponent):
+    """The fused cylinder kernel: the same inliers, the same verdict, the cylinder to rounding.
+
+    The fit stops at a relative gradient of 1e-8 from the same start and the same iterates (rounding apart):
+    measured differences are ~1e-16 m; 1e-12 m of a 0.1 m bushing fails on any change of the estimator.
+    """
+    from bushing_pin.scan.cylinder import fit_cylinder
+
+    _, truth = commissioned
+    settings = ProfilerSettings.paper(sigma=5e-4, dropout=dropout, incidence_exponent=exponent)
+    bushing = truth.scene.bushing
+    q0 = scanning_configuration(arm, bushing, SweepSettings())
+    scan = sweep(arm, bushing, q0, settings, SweepSettings(), 5, truth=truth.robot)
+    kw = {"directions": scan.directions, "incidence_exponent": exponent, "axis_hint": bushing.direction}
+    fast = fit_cylinder(scan.points, noise=settings.sigma, **kw)
+    with fastpath.reference():
+        ref = fit_cylinder(scan.points, noise=settings.sigma, **kw)
+    np.testing.assert_array_equal(fast.inliers, ref.inliers)
+    assert (fast.residual, fast.stop_reason) == (ref.residual, ref.stop_reason)
+    assert [c.passed for c in fast.verdict.checks] == [c.passed for c in ref.verdict.checks]
+    for name in ("point", "direction", "radius"):
+        np.testing.assert_allclose(getattr(fast, name), getattr(ref, name), rtol=0, atol=1e-12, err_msg=name)
+
+
+@pytest.mark.parametrize("measurement", ["position", "pose"])
+def test_chain_prediction_matches_reference(prepared, measurement):
+    """Markers and Jacobians from rotations and origins: the reference's to rounding (~1e-16 of metres)."""
+    chain = prepared.chain
+    layout = chain.layout(measurement)
+    rng = np.random.default_rng(11)
+    x = rng.normal(size=layout.size) * 1e-2  # centimetres and 10 mrad: far from nominal
+    Q = chain.random_configurations(rng, 40)
+    fast = chain.predict(x, Q, layout)
+    with fastpath.reference():
+        ref = chain.predict(x, Q, layout)
+    for name in ("R", "p", "J_point", "J_rot"):
+        a, b = getattr(fast, name), getattr(ref, name)
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-13 * max(np.abs(b).max(), 1.0), err_msg=name)
+    assert np.abs(ref.J_point).max() > 1.0  # the comparison sees the Jacobian's full size
+
+
+def test_identification_matches_reference(prepared):
+    """The normal-equation Levenberg-Marquardt reaches MINPACK's minimum (its stopping error ~1e-10)."""
+    from bushing_pin.calibration.identification import identify, measure, true_robot
+
+    s = prepared.settings
+    robot = true_robot(prepared.chain, s.spreads, 5)
+    campaign = measure(prepared.chain, robot, prepared.Q_train, "position", s.noise, np.random.default_rng(5))
+    fast = identify(prepared.chain, campaign, s.noise)
+    with fastpath.reference():
+        ref = identify(prepared.chain, campaign, s.noise)
+    assert fast.estimated == ref.estimated and fast.convergence.success and ref.convergence.success
+    # MINPACK stops at a relative cost decrease of 1e-12: parameters to ~1e-10 (m, rad) of the minimum
+    np.testing.assert_allclose(fast.x, ref.x, rtol=0, atol=1e-8)
+    assert abs(fast.convergence.cost_final - ref.convergence.cost_final) <= 1e-10 * ref.convergence.cost_final
+    np.testing.assert_allclose(fast.std_errors, ref.std_errors, rtol=1e-6)
+
+
+def test_hand_eye_normal_equations_match_the_stacked_rows(commissioned):
+    """Per-profile ``J_k^T J_k`` and ``J_k^T f_k`` without the rows: the stacked reference's to rounding.
+
+    A planar fan (the 4-row sums) and the same returns shuffled with rays tilted out of the plane (the 5-row
+    sums, the profiles unsorted); the normal matrix is built from 9-column rows of ~1e3 (whitened ~1e6), its
+    rounding is ~1e-15 relative: 1e-12 fails on any wrong term.
+    """
+    c, _ = commissioned
+    scan, prior = c.artefact_scan, c.prior
+    rng = np.random.default_rng(8)
+    x = np.concatenate([rng.normal(size=6) * 2e-3, rng.normal(size=3) * 1e-4])
+    rows = np.arange(len(scan.ranges))
+    planar = RangeModel.of(c.model, scan, rows, prior)
+    keep = planar.cosines(x) >= 0.4
+    R, p = planar.R, planar.p
+    order = rng.permutation(np.flatnonzero(keep))
+    tilted = scan.rays[order] + rng.normal(size=(len(order), 3)) * 1e-2
+    tilted /= np.linalg.norm(tilted, axis=1, keepdims=True)
+    shuffled = RangeModel(R, p, tilted, prior, scan.profile[order])
+    # the returns that still hit (a miss's row has an arbitrary sign in either arithmetic: J^T f is not defined)
+    for model, in_order in ((planar.subset(keep), True), (shuffled.subset(shuffled.cosines(x) >= 0.4), False)):
+        assert model.kernel is not None and model.kernel.sorted == in_order
+        f = rng.normal(size=len(model.profile))
+        profiles, H, g = model.normal(x, f)
+        with fastpath.reference():
+            J = model.jacobian(x)
+        assert np.array_equal(profiles, np.unique(model.profile))
+        scale = np.abs(J.T @ J).max()
+        for i, k in enumerate(profiles):
+            Jk = J[model.profile == k]
+            np.testing.assert_allclose(H[i], Jk.T @ Jk, rtol=0, atol=1e-12 * scale)
+            np.testing.assert_allclose(g[i], Jk.T @ f[model.profile == k], rtol=0, atol=1e-12 * np.sqrt(scale * len(f)))
+
+
+def test_hand_eye_fit_matches_reference(commissioned):
+    """The hand-eye on normal equations against the stacked rows: the same returns, checks and placement.
+
+    The two run the same Levenberg-Marquardt iterations to rounding; its stopping rule (relative cost change
+    1e-12) leaves the placement ~1e-10 m from the minimum along the flattest direction (measured: <= 3e-10 m
+    over 12 trials): 1e-9 m and 1e-9 rad. The covariance and the leave-one-out spread agree to 1e-6 relative.
+    """
+    from bushing_pin.calibration.hand_eye.joints import HandEyeOptions, fit_scanner
+
+    c, _ = commissioned
+    he = c.hand_eye
+    options = HandEyeOptions(sigma=he.options.sigma)
+    fast = fit_scanner(c.model, c.artefact_scan, c.prior, options, origin_prior=he.origin_prior)
+    with fastpath.reference():
+        ref = fit_scanner(c.model, c.artefact_scan, c.prior, options, origin_prior=he.origin_prior)
+    np.testing.assert_array_equal(fast.kept, ref.kept)
+    assert (fast.n_grazing, fast.n_outliers, fast.rounds) == (ref.n_grazing, ref.n_outliers, ref.rounds)
+    assert [ch.passed for ch in fast.verdict.checks] == [ch.passed for ch in ref.verdict.checks]
+    np.testing.assert_allclose(fast.placement, ref.placement, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(fast.covariance, ref.covariance, rtol=1e-6, atol=1e-6 * np.abs(ref.covariance).max())
+    np.testing.assert_allclose(fast.loo_std_errors, ref.loo_std_errors, rtol=1e-6)
+    np.testing.assert_allclose(fast.identifiability.std, ref.identifiability.std, rtol=1e-6)
+    np.testing.assert_allclose(fast.profile_rms, ref.profile_rms, rtol=1e-6)

@@ -13,6 +13,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from bushing_pin import fastpath
 from bushing_pin.errors import ConvergenceError, DegenerateInput, Untrustworthy
 from bushing_pin.scan.cylinder import fit_cylinder
 from bushing_pin.scan.cylinder_init import candidate_starts
@@ -107,4 +108,7 @@ def test_chunked_products_equal_the_full_ones(rays, monkeypatch):
     assert cost == pytest.approx(float(r * w @ r), rel=1e-12)
     np.testing.assert_allclose(A, (J * w[:, None]).T @ J, rtol=1e-11, atol=1e-12 * np.abs(A).max())
     np.testing.assert_allclose(g, J.T @ (w * r), rtol=1e-10, atol=1e-12 * np.abs(g).max())
-    np.testing.assert_array_equal(cylinder_residuals(P, D, p, d, R)[0], r)
+    with fastpath.reference():  # the blocks of the reference kernel: bit for bit
+        np.testing.assert_array_equal(cylinder_residuals(P, D, p, d, R)[0], r)
+    # the fused kernel (sqrt(u^2 + v^2) for hypot, reciprocals multiplied): residuals of ~1 mm to rounding
+    np.testing.assert_allclose(cylinder_residuals(P, D, p, d, R)[0], r, rtol=0, atol=1e-15 * R)

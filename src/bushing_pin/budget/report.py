@@ -225,7 +225,8 @@ class Budget:
             f"{TERMS[self.reduce_first][0]}",
             fontsize=9,
         )
-        fig.tight_layout()
+        # fixed margins for this fixed size (tight_layout measured every label: most of the figure's time)
+        fig.subplots_adjust(left=0.1, right=0.985, bottom=0.28, top=0.845, wspace=0.26)
         return fig
 
 

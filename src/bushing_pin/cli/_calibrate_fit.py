@@ -39,6 +39,7 @@ def run_fit(args: argparse.Namespace) -> int:
         loss=args.loss,
         f_scale=args.f_scale,
         root_link=args.root_link,
+        session_frames=args.session_frames,
     )
     n_candidates = None
     if args.cv is not None:
@@ -82,7 +83,7 @@ def run_fit(args: argparse.Namespace) -> int:
     urdf = None
     if args.output is not None:
         urdf = fit.urdf(
-            f"calibrated by bushing-pin calibrate fit from {args.measurements.name}"
+            f"calibrated by bushing-pin calibrate fit from {fit.source_names}"
             + (f", model {selection.chosen} chosen by {selection.folds}-fold cross-validation" if selection else "")
         )
         report["calibrated_urdf"] = str(args.output)
@@ -105,6 +106,21 @@ def run_fit(args: argparse.Namespace) -> int:
         if path is not None:
             print(f"wrote {path}")
     return 0
+
+
+def add_session_frames_option(p: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
+    """``--session-frames base|base+markers``: what every tracker session of the campaign gets of its own."""
+    from bushing_pin.commission.session_fit import SESSION_FRAMES
+
+    p.add_argument(
+        "--session-frames",
+        choices=SESSION_FRAMES,
+        default="base",
+        help="what every tracker session of the campaign (its session column, or one file each) gets of its own: "
+        "base (default: its base frame; the joint and marker parameters shared), base+markers (also its marker "
+        "points, or frames for pose data: the probe was remounted; the report gives every session's marker "
+        "offset from the first's with its standard error)",
+    )
 
 
 def add_predict_at_option(p: argparse.ArgumentParser) -> None:

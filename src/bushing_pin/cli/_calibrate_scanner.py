@@ -244,15 +244,8 @@ def run_scanner_stations(args: argparse.Namespace) -> int:
 def run_scanner_simulate(args: argparse.Namespace) -> int:
     """Plan, scan with the true robot, write the profiles, joints and the tracker's measurement."""
     from bushing_pin.calibration.files import write_configurations
-    from bushing_pin.calibration.hand_eye import (
-        ArtefactPrior,
-        SphereArtefact,
-        scanner_urdf,
-        selection_text,
-        simulate_artefact_scan,
-        stations_configurations,
-        with_mount_error,
-    )
+    from bushing_pin.calibration.hand_eye import selection_text
+    from bushing_pin.calibration.scanner_campaign import simulate_scanner_campaign
     from bushing_pin.io import atomic_write_json, atomic_write_text
     from bushing_pin.model import Manipulator
     from bushing_pin.scan.ply import PointCloud, write_cloud
@@ -267,40 +260,27 @@ def run_scanner_simulate(args: argparse.Namespace) -> int:
     )
     model = _model(args)
     truth = model if args.true_urdf is None else Manipulator.from_urdf(args.true_urdf)
-    rng = np.random.default_rng(args.seed)
-    mount = np.zeros(6)
-    if args.mount_error is not None:
-        truth, mount = with_mount_error(truth, args.scanner, args.mount_error[0], args.mount_error[1], rng)
-    true_sphere = _prior(args).artefact
-    measured = SphereArtefact(true_sphere.centre + rng.normal(size=3) * args.tracker_sigma, true_sphere.radius)
-    prior = ArtefactPrior.tracker(measured, args.tracker_sigma)
-    sel, settings = _selection(args, model, prior)
-    Q, station = stations_configurations(sel.stations)
-    scan = simulate_artefact_scan(truth, true_sphere, args.scanner, Q, station, settings, rng)
-    write_cloud(args.output, PointCloud(scan.points(), scan.profile))
-    write_configurations(args.joints, model.model, Q, comment=f"hand-eye stations, seed {args.seed}: row k = profile k")
+    c = simulate_scanner_campaign(
+        truth,
+        _prior(args).artefact,
+        args.scanner,
+        lambda prior: _selection(args, model, prior),
+        tracker_sigma=args.tracker_sigma,
+        mount_error=args.mount_error,
+        seed=args.seed,
+    )
+    write_cloud(args.output, PointCloud(c.scan.points(), c.scan.profile))
+    comment = f"hand-eye stations, seed {args.seed}: row k = profile k"
+    write_configurations(args.joints, model.model, c.Q, comment=comment)
     if args.artefact is not None:
-        atomic_write_json(args.artefact, {**measured.to_dict(), "sigma_m": args.tracker_sigma})
+        atomic_write_json(args.artefact, c.artefact_json())
     if args.true_out is not None:
-        urdf_xml = truth.urdf_xml
-        assert urdf_xml is not None  # both robots are read from URDF files
-        text = (
-            urdf_xml
-            if args.mount_error is None
-            else scanner_urdf(
-                urdf_xml,
-                truth,
-                args.scanner,
-                np.array(truth.model.frames[truth.frame_id(args.scanner)].placement.homogeneous),
-                comment=f"true robot, scanner mount error {np.round(mount, 6).tolist()} (m, rad), seed {args.seed}",
-            )
-        )
-        atomic_write_text(args.true_out, text)
+        atomic_write_text(args.true_out, c.true_urdf())
     commit_outputs()  # every file or none, before anything says so
-    print(selection_text(sel))
+    print(selection_text(c.selection))
     print(
-        f"wrote {args.output}: {len(scan.ranges)} returns in {scan.n_profiles} profiles; {args.joints}"
-        + (f"; {args.artefact} (sphere centre {np.round(measured.centre, 6).tolist()} m)" if args.artefact else "")
+        f"wrote {args.output}: {len(c.scan.ranges)} returns in {c.scan.n_profiles} profiles; {args.joints}"
+        + (f"; {args.artefact} (sphere centre {np.round(c.measured.centre, 6).tolist()} m)" if args.artefact else "")
         + (f"; {args.true_out}" if args.true_out else "")
     )
     return 0

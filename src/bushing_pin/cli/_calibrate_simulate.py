@@ -9,27 +9,13 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
-from bushing_pin.calibration.files import (
-    ROOT_LINK,
-    calibrated_urdf,
-    read_campaign,
-    write_campaign,
-    write_configurations,
-)
-from bushing_pin.calibration.identification import (
-    MAX_OUTLIER_FRACTION,
-    Spreads,
-    held_out_campaign,
-    pose_study_text,
-    simulate_campaign,
-    study_poses,
-    true_robot,
-)
+from bushing_pin.calibration.campaign_simulation import simulate_calibration, simulation_configurations, spreads_of
+from bushing_pin.calibration.files import ROOT_LINK, write_campaign, write_configurations
+from bushing_pin.calibration.identification import MAX_OUTLIER_FRACTION, pose_study_text, study_poses, true_robot
 from bushing_pin.cli._args import (
     LazyBar,
     check_outputs,
@@ -61,57 +47,33 @@ def run_simulate(args: argparse.Namespace) -> int:
             f"measurements gross), got {args.outliers}"
         )
     model, urdf_path, chain = chain_from_args(args)
-    spreads = Spreads(
-        placement_m=args.spread,
-        placement_rad=args.spread_rot,
-        offset_m=args.spread,
-        offset_rad=args.spread_rot,
-        base_m=args.frame_spread,
-        base_rad=args.frame_spread_rot,
-        tool_m=args.frame_spread,
-        tool_rad=args.frame_spread_rot,
-    )
+    spreads = spreads_of(args.spread, args.spread_rot, args.frame_spread, args.frame_spread_rot)
     robot = true_robot(chain, spreads, args.seed)
     rng = np.random.default_rng(args.seed + 1)
-    if args.configurations is not None:
-        parsed = read_campaign(args.configurations, chain)
-        Q = parsed.read_configurations
-        lo, hi = chain.joint_limits()
-        for k, theta in enumerate(chain.joint_values(Q)):  # a simulated robot moves within its joint limits
-            bad = np.flatnonzero((theta < lo - 1e-12) | (theta > hi + 1e-12))
-            if bad.size:
-                j = bad[0]
-                raise InvalidParameter(
-                    f"{args.configurations}: data row {k + 1}: {chain.names[j]} = {theta[j]:.6g} is outside its "
-                    f"limits [{lo[j]:.6g}, {hi[j]:.6g}]"
-                )
-    else:
-        Q = chain.random_configurations(rng, args.poses)
-    noise = noise_from_args(args)
+    Q = simulation_configurations(chain, rng, args.poses, args.configurations)
     with tqdm(
         total=len(Q), desc="measuring", unit="pose", file=sys.stderr, disable=args.no_progress or len(Q) <= 2000
     ) as bar:
-        campaign = simulate_campaign(
-            chain, robot, Q, args.measurement, noise, rng, args.outliers, args.outlier_size, progress=bar.update
+        sim = simulate_calibration(
+            chain,
+            robot,
+            Q,
+            rng,
+            measurement=args.measurement,
+            noise=noise_from_args(args),
+            outliers=args.outliers,
+            outlier_size=args.outlier_size,
+            held_out_poses=None if args.held_out is None else args.held_out_poses,
+            urdf=None if args.true_urdf is None else urdf_path,
+            seed=args.seed,
+            progress=bar.update,
         )
+    campaign, held, kind, true_urdf = sim.campaign, sim.held, args.measurement, sim.true_urdf
     markers = ",".join(chain.marker_names)
     comment = (
         f"bushing-pin calibrate simulate: measurement={args.measurement} seed={args.seed} "
         f"sigma_m={args.sigma} sigma_rot_rad={args.sigma_rot} outliers={args.outliers} markers={markers}"
     )
-    held = kind = None
-    if args.held_out is not None:
-        kind = args.measurement
-        held = held_out_campaign(chain, robot, args.held_out_poses, kind, rng)
-    true_urdf = None
-    if args.true_urdf is not None:
-        true_urdf = calibrated_urdf(
-            Path(urdf_path).read_text(encoding="utf-8"),
-            chain,
-            robot.layout,
-            robot.x,
-            comment=f"true robot drawn by bushing-pin calibrate simulate, seed {args.seed}",
-        )
     # everything is computed: write
     write_campaign(args.output, campaign, model, comment)
     wrote = [

@@ -14,8 +14,6 @@ import argparse
 import json
 from pathlib import Path
 
-import numpy as np
-
 from bushing_pin.cli._args import check_outputs, commit_outputs
 from bushing_pin.cli._common import add_model_options, load_belief
 from bushing_pin.errors import InvalidParameter
@@ -71,40 +69,17 @@ def run_stations(args: argparse.Namespace) -> int:
     """Plan the sweep on the model and write its joints; returns the exit status."""
     from bushing_pin.calibration.files import write_configurations
     from bushing_pin.cli.scan import sweep_settings_of
-    from bushing_pin.scan.sweep import SWEEP_JOINT, planned_sweep
+    from bushing_pin.scan.sweep_joints import sweep_joints
 
     _refuse_scan_options(args)
     check_outputs([("-o", args.output, (".csv",))])
     scene, arm = load_belief(args)
-    settings = sweep_settings_of(args)
-    Q = planned_sweep(arm, scene.bushing, settings)
-    j = arm.joint_index(SWEEP_JOINT)
-    comment = (
-        f"bushing sweep ({settings.scanner}) planned on {arm.source} for the scene's bushing: {len(Q)} profiles, "
-        f"{SWEEP_JOINT} {Q[0, j]:.6g} to {Q[-1, j]:.6g} m by {settings.spacing:.6g} m\n"
-        "row 0 = the coarse position (profile 0), row k = profile k; m, rad"
-    )
-    write_configurations(args.output, arm.model, Q, comment=comment)
+    sweep = sweep_joints(arm, scene, sweep_settings_of(args))
+    write_configurations(args.output, arm.model, sweep.Q, comment=sweep.comment)
     commit_outputs()  # written before anything says so
-    out = {
-        "model": arm.source,
-        "scene_frame": scene.frame,
-        "sweep": settings.to_dict(),
-        "profiles": len(Q),
-        "coarse_position": dict(zip(arm.joint_names, Q[0].tolist())),
-        "sweep_joint": SWEEP_JOINT,
-        "sweep_range_m": [float(Q[0, j]), float(Q[-1, j])],
-        "output": str(args.output),
-    }
     if args.json:
-        print(json.dumps(out, indent=2))
+        print(json.dumps(sweep.to_dict(str(args.output)), indent=2))
         return 0
-    from bushing_pin.cli._args import format_q
-
-    print(f"coarse position (profile 0): {format_q(arm.joint_names, (k.kind for k in arm.joints), Q[0])}")
-    print(
-        f"sweep: {len(Q)} profiles, {SWEEP_JOINT} {Q[0, j] * 1e3:.1f} to {Q[-1, j] * 1e3:.1f} mm "
-        f"({np.diff(Q[:, j]).mean() * 1e3 if len(Q) > 1 else 0.0:.1f} mm apart), {settings.scanner}"
-    )
-    print(f"wrote {args.output} ({len(Q)} profiles)")
+    print("\n".join(sweep.lines()))
+    print(f"wrote {args.output} ({len(sweep.Q)} profiles)")
     return 0

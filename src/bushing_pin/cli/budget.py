@@ -159,59 +159,31 @@ def run(args: argparse.Namespace) -> int:
         from bushing_pin.cli.commission import run_budget_record
 
         return run_budget_record(args)
-    from bushing_pin.budget import (
-        CommissioningSettings,
-        budget_of,
-        monte_carlo,
-        pooled_budget,
-        prepare,
-        simulate_commissioning,
-        validate_budget,
-        world_sources,
-    )
+    from bushing_pin.budget import CommissioningSettings
     from bushing_pin.budget.report_text import validation_text
+    from bushing_pin.budget.study import budget_study
     from bushing_pin.io import atomic_write_bytes, atomic_write_json, jsonable
-    from bushing_pin.model import Manipulator
-    from bushing_pin.scene import load_scene
 
     settings = CommissioningSettings(
         tracker_sigma=args.tracker_sigma,
         profiler_sigma=args.profiler_noise,
         fea_uncertainty=args.fea_uncertainty,
     )
-    scene = load_scene(args.scene)
-    prepared = prepare(Manipulator.from_urdf(args.urdf), settings, scene)
-    commissioning, _ = simulate_commissioning(prepared, args.seed)
-    budget = budget_of(commissioning, args.clearance, args.confidence)
-    report = {"seed": args.seed, "settings": settings.to_dict(), **budget.to_dict()}
-    validation = None
-    if args.trials:
-        from bushing_pin.budget.parallel import dask_client
-
-        client = dask_client(args.scheduler) if args.scheduler else None
-        try:
-            with LazyBar(args.no_progress, total=args.trials, desc="Monte Carlo", unit="trial") as bar:
-                mc = monte_carlo(
-                    args.trials,
-                    settings,
-                    urdf=args.urdf,
-                    scene=args.scene,
-                    workers=args.workers,
-                    progress=bar.update,
-                    executor=client,
-                )
-        finally:
-            if client is not None:
-                client.close()
-        expected = pooled_budget(world_sources(prepared, range(args.worlds)), budget.clearance, args.confidence)
-        validation = validate_budget(expected, mc)
-        report["monte_carlo"] = {
-            **validation.to_dict(),
-            "seconds": mc.seconds,
-            "workers": mc.workers,
-            "prediction_pooled_over_worlds": args.worlds,
-            "failed_seeds": [s for s, _ in mc.failures],
-        }
+    with LazyBar(args.no_progress, total=args.trials, desc="Monte Carlo", unit="trial") as bar:
+        study = budget_study(
+            settings,
+            urdf=args.urdf,
+            scene=args.scene,
+            seed=args.seed,
+            clearance=args.clearance,
+            confidence=args.confidence,
+            trials=args.trials,
+            worlds=args.worlds,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            progress=bar.update,
+        )
+    budget, report = study.budget, study.report
     if args.png is not None:
         atomic_write_bytes(args.png, budget.png())
     if args.report is not None:
@@ -221,8 +193,8 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(jsonable(report), indent=2))
     else:
         print(budget.table())
-        if validation is not None:
-            print("\n".join(validation_text(validation, report["monte_carlo"], args.worlds)))
+        if study.validation is not None:
+            print("\n".join(validation_text(study.validation, report["monte_carlo"], args.worlds)))
         print(budget.line())
         for path in (args.png, args.report):
             if path is not None:

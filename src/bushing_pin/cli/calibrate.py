@@ -29,7 +29,7 @@ from bushing_pin.cli._args import (
     renamed,
     seed,
 )
-from bushing_pin.cli._calibrate_fit import add_predict_at_option, run_fit
+from bushing_pin.cli._calibrate_fit import add_predict_at_option, add_session_frames_option, run_fit
 from bushing_pin.cli._calibrate_landing import (
     add_marker_options,
     run_landing,
@@ -221,14 +221,24 @@ def register(sub: argparse._SubParsersAction) -> None:
         epilog=EXAMPLES,
         formatter_class=fmt,
     )
-    f.add_argument("measurements", type=Path, help="campaign CSV (position, pose or distance)")
+    f.add_argument(
+        "measurements",
+        type=Path,
+        nargs="+",
+        metavar="CAMPAIGN.csv",
+        help="campaign CSV (position, pose or distance); several files: one tracker session each (labelled by "
+        "the file's stem, or stem:label by its own session column), all of one layout and unit",
+    )
     f.add_argument("-o", "--output", type=Path, default=None, help="calibrated URDF to write")
     f.add_argument("--report", type=Path, default=None, help="JSON report to write (SI units)")
     f.add_argument(
         "--held-out",
         type=Path,
+        nargs="+",
         default=None,
-        help="held-out measurement CSV to validate against (points, or distances for distance data)",
+        metavar="HELD_OUT.csv",
+        help="held-out measurement CSV to validate against (points, or distances for distance data); several "
+        "files: one tracker session each when --held-out-registration fits their frames",
     )
     f.add_argument(
         "--held-out-units",
@@ -238,6 +248,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "'# units: mm', else m; --units applies to the campaign only)",
     )
     add_held_out_options(f)  # --held-out-registration, --registration-fraction
+    add_session_frames_option(f)
     f.add_argument(
         "--accept-suspect",
         action="store_true",

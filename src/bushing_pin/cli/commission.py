@@ -40,6 +40,7 @@ its mounting tolerance (5 mm, 5 mrad per axis) in the budget.
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``commission`` subcommand."""
+    from bushing_pin.cli._calibrate_fit import add_session_frames_option
     from bushing_pin.cli._calibrate_landing import add_marker_options
     from bushing_pin.cli._reading import add_reading_options
     from bushing_pin.cli.calibrate import folds, pos_angle, pos_length, pos_time
@@ -59,6 +60,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--join-tolerance", type=pos_time, default=0.05, help="largest time difference, s (default 0.05)")
     add_reading_options(g)  # --units, --fixed-joints, --angles, --joint-map, --coupled, --quaternion
     g.add_argument("--cv", type=folds, default=None, metavar="K", help="choose the model by K-fold cross-validation")
+    add_session_frames_option(g)  # the campaign's session column: --session-frames base|base+markers
     g.add_argument("--sigma", type=pos_length, default=5e-5, help="tracker noise per axis, m (default 0.05mm)")
     g.add_argument("--sigma-rot", type=pos_angle, default=1e-4, help="tracker orientation noise, rad (default 0.1mrad)")
     h = p.add_argument_group("hand-eye (the files of `calibrate scanner fit`; all three or none)")
@@ -120,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
     from bushing_pin.io import write_into
 
     staging = args.outputs.folder(args.out, "-o", marker=OUTPUT_FILES[0])
-    options = campaign_options(args, ("hook_tcp",))
+    options = campaign_options(args, ("hook_tcp",), session_frames=args.session_frames)
     done = commission(
         CommissionInputs(
             campaign=args.campaign,

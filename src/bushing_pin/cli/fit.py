@@ -18,10 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
-from dataclasses import replace
 from pathlib import Path
-
-import numpy as np
 
 from bushing_pin.cli._args import (
     check_outputs,
@@ -33,13 +30,12 @@ from bushing_pin.cli._args import (
 )
 from bushing_pin.cli._common import add_model_options, load_belief
 from bushing_pin.io import atomic_write_bytes, atomic_write_json, report_path
-from bushing_pin.magnitude import LENGTH_UNITS, unit_check
-from bushing_pin.scan.cylinder import fit_cylinder
+from bushing_pin.magnitude import LENGTH_UNITS
+from bushing_pin.scan.cloud_fit import fit_cloud
 from bushing_pin.scan.plots import render_fit_png
 from bushing_pin.scan.ply import read_cloud
 from bushing_pin.scan.report_text import cylinder_fit_text
 from bushing_pin.scan.target import aim_hooks
-from bushing_pin.verdict import Verdict, judge
 
 EXAMPLES = """examples:
   bushing-pin scan -o cloud.ply -o cloud.csv && bushing-pin fit cloud.ply
@@ -136,37 +132,21 @@ def run(args: argparse.Namespace) -> int:
     """Read, fit, report; returns the exit status."""
     check_outputs([("--report", args.report, (".json",)), ("--png", args.png, (".png",))])
     cloud = read_cloud(args.cloud)
-    unit = LENGTH_UNITS[args.units]
-    points = cloud.points if unit == 1.0 else cloud.points * unit
-    rays = None if args.no_rays else cloud.directions
-    if args.viewpoint is not None and not args.no_rays:
-        v = points - unit * np.asarray(args.viewpoint)
-        rays = v / np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1e-300)
-    fit = fit_cylinder(
-        points,
-        directions=rays,
+    from bushing_pin.scene import load_scene
+
+    result = fit_cloud(
+        cloud,
+        load_scene(args.scene).bushing.radius,
+        units=args.units,
+        viewpoint=args.viewpoint,
+        no_rays=args.no_rays,
         trim=args.trim,
         robust=not args.plain,
         incidence_exponent=args.incidence_exponent,
-        profiles=cloud.profile,
         noise=args.noise,
         accept_suspect=args.accept_suspect,
     )
-    from bushing_pin.scene import load_scene
-
-    # a unit slip: the radius against the scene's bushing (a mug or a can is plausible, 1000x is not)
-    unit_ok = unit_check(
-        "fitted radius",
-        fit.radius,
-        load_scene(args.scene).bushing.radius,
-        "the scene's bushing radius",
-        args.units,
-        "--units",
-    )
-    judge("cylinder fit", [unit_ok], accept_suspect=args.accept_suspect)
-    if fit.verdict is not None:
-        checks = (*fit.verdict.checks, unit_ok)
-        fit = replace(fit, verdict=Verdict("cylinder fit", checks, fit.verdict.accepted_suspect or not unit_ok.passed))
+    fit, points, rays = result.fit, result.points, result.rays
     out: dict[str, object] = {
         "file": report_path(args.cloud, args.report),
         "units": args.units,

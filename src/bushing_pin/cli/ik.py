@@ -4,18 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
-
-import numpy as np
 
 from bushing_pin.cli._args import finite_float, length, nonneg_float, parse_joint_values
 from bushing_pin.cli._common import add_urdf_option, load_manipulator
-from bushing_pin.dimensions import parse_assignment
-from bushing_pin.errors import ConvergenceError, InvalidParameter
-from bushing_pin.ik import POLICIES, solve, solve_numeric
-from bushing_pin.ik.report_text import closed_form_ik_text, numeric_ik_text
-from bushing_pin.model import TOOL_FRAME
-from bushing_pin.units import joint_quantity
+from bushing_pin.errors import InvalidParameter
+from bushing_pin.ik import POLICIES
+from bushing_pin.ik.command import fixed_joints, solve_request
 
 EXAMPLES = """examples:
   bushing-pin ik --position -0.3 2.2 2.7 --direction -0.12 0.87 0.47
@@ -102,38 +96,21 @@ def run(args: argparse.Namespace) -> int:
             "(--numeric) takes --near as its start and posture instead"
         )
     arm = load_manipulator(args)
-    kinds = {j.name: j.kind for j in arm.joints}
-    fix: dict[str, float] = {}
-    for text in args.fix:
-        name, value = parse_assignment(text, lambda n: joint_quantity(kinds.get(n, "prismatic")))
-        if name in fix:
-            raise InvalidParameter(f"--fix {name} is given twice ({fix[name]:g} and {value:g}); give each joint once")
-        fix[name] = value
+    fix = fixed_joints(arm, args.fix)
     if args.near is not None:
         args.near = parse_joint_values(arm, args.near, "--near")
-    if args.numeric:
-        res = solve_numeric(arm, args.position, args.direction, fix=fix, posture=args.near, q0=args.near)
-        if not res.converged:
-            raise ConvergenceError(
-                f"numeric IK did not converge in {res.iterations} iterations ({res.restarts} restarts): position "
-                f"error {res.position_error * 1e3:.3f} mm, direction error {math.degrees(res.direction_error):.4f} "
-                f"deg; joints at limits: {', '.join(res.at_limits) or 'none'} (the target may be out of reach)"
-            )
-        out = res.to_dict()
-        lines = numeric_ik_text(arm, res)
-    else:
-        sol = solve(
-            arm, args.position, args.direction, fix=fix, near=args.near, weights=args.weights, policy=args.policy
-        )
-        out = sol.to_dict()
-        lines = closed_form_ik_text(arm, sol)
+    answer = solve_request(
+        arm,
+        args.position,
+        args.direction,
+        fix=fix,
+        near=args.near,
+        weights=args.weights,
+        policy=args.policy,
+        numeric=args.numeric,
+    )
     if args.json:
-        out["target"] = {
-            "frame": TOOL_FRAME,
-            "position_m": list(args.position),
-            "direction": (np.asarray(args.direction) / np.linalg.norm(args.direction)).tolist(),
-        }
-        print(json.dumps(out, indent=2))
+        print(json.dumps({**answer.out, "target": answer.target}, indent=2))
         return 0
-    print("\n".join(lines))
+    print("\n".join(answer.lines))
     return 0

@@ -13,17 +13,12 @@ from __future__ import annotations
 import argparse
 import json
 
-import numpy as np
-
 from bushing_pin.cli._args import add_payload_options, parse_joint_values
 from bushing_pin.cli._common import add_model_options, load_belief
 from bushing_pin.errors import InvalidParameter
-from bushing_pin.load.fit import FeaMatch, checked_match_to_fea, default_match, fea_configuration
 from bushing_pin.load.loadcase import LoadCase
+from bushing_pin.load.prediction import predict_load
 from bushing_pin.load.report_text import load_report, load_text
-from bushing_pin.load.sensitivity import fea_sensitivity
-from bushing_pin.load.stiffness import compliance_geometry
-from bushing_pin.scene import Bushing
 from bushing_pin.units import parse_quantity
 
 EXAMPLES = """examples:
@@ -50,12 +45,6 @@ def fea_figure(text: str) -> tuple[str, float, float]:
     except InvalidParameter as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
     return key, total, x
-
-
-def _fitted_ratio(load: LoadCase, match: FeaMatch) -> str | None:
-    """The match's target key of ``load``: one of its splits at the FEA's design load (25500 N), else ``None``."""
-    same_force = abs(load.total_force - LoadCase().total_force) <= 1e-9 * LoadCase().total_force
-    return load.ratio_text if same_force and load.ratio_text in match.targets else None
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -118,48 +107,19 @@ def run(args: argparse.Namespace) -> int:
     scene, arm = load_belief(args)
     mass = scene.bushing.mass if args.mass is None else args.mass
     load = LoadCase.from_ratio(args.ratio, mass, g=args.g, safety_factor=args.safety_factor)
-    if args.fea:
-        targets: dict[str, tuple[float, float]] = {}
-        for key, total, x in args.fea:
-            if key in targets:
-                raise InvalidParameter(f"--fea: the figures of load split {key} are given twice")
-            targets[key] = (total, x)
-        match = checked_match_to_fea(arm, targets, accept_suspect=args.accept_suspect)
-    else:
-        match = default_match(arm)
-    q = (
-        fea_configuration(arm, scene.bushing)
-        if args.q is None
-        else arm.check_configuration(parse_joint_values(arm, args.q, "--q"), within_limits=True)
+    prediction = predict_load(
+        arm,
+        scene.bushing,
+        load,
+        fea=args.fea or (),
+        accept_suspect=args.accept_suspect,
+        q=None if args.q is None else parse_joint_values(arm, args.q, "--q"),
+        breakdown=args.breakdown,
+        sensitivity=args.sensitivity,
     )
-    W = load.wrenches()
-    D = match.model.deflection(arm, q, W)
-    contrib = match.model.contributions(compliance_geometry(arm, q), W) if args.breakdown else {}
-    ratio = _fitted_ratio(load, match)
-    # the FEA figures belong to its configuration: the Table 1 axis (the packaged scene's)
-    paper_axis = bool(np.allclose(scene.bushing.direction, Bushing().direction))
-    paper = match.targets[ratio] if ratio is not None and args.q is None and paper_axis else None
-    # hook_tcp at the paper's case is one of the match's targets; everything else is a prediction
-    roles = {"hook_tcp": "fitted" if paper else "predicted", "upper_hook": "predicted"}
-    sens = fea_sensitivity(arm, match, bushing=scene.bushing) if args.sensitivity else None
     if args.json:
-        out = load_report(
-            arm,
-            load,
-            q,
-            D,
-            roles,
-            match,
-            paper,
-            sens,
-            contrib,
-            fea_given=bool(args.fea),
-            fea_configuration=args.q is None,
-        )
-        print(json.dumps(out, indent=2))
+        print(json.dumps(load_report(arm, prediction), indent=2))
         return 0
-    for line in load_text(
-        arm, load, q, D, roles, match, paper, sens, contrib, fea_given=bool(args.fea), fea_configuration=args.q is None
-    ):
+    for line in load_text(arm, prediction):
         print(line)
     return 0

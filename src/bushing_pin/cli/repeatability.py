@@ -25,14 +25,8 @@ from bushing_pin.cli._args import (
 from bushing_pin.cli._common import add_model_options, load_belief
 from bushing_pin.errors import InvalidParameter
 from bushing_pin.io import atomic_write_bytes, report_path
-from bushing_pin.load.elastic import elastic_calibration
-from bushing_pin.load.fit import default_stiffness
-from bushing_pin.load.iso9283 import JointNoise, MonteCarlo, iso9283_report
 from bushing_pin.load.loadcase import LoadCase
-from bushing_pin.load.path import extraction_path
-from bushing_pin.load.plots import repeatability_png
-from bushing_pin.load.repeatability import repeatability
-from bushing_pin.load.report_text import repeatability_text
+from bushing_pin.load.repeatability_study import repeatability_study
 
 EXAMPLES = """examples:
   bushing-pin repeatability
@@ -157,49 +151,32 @@ def run(args: argparse.Namespace) -> int:
     mass = scene.bushing.mass if args.mass is None else args.mass
     ratios = args.ratio or ["1:1", "2:1"]
     loads = [LoadCase.from_ratio(r, mass, g=args.g, safety_factor=args.safety_factor) for r in ratios]
-    stiffness = default_stiffness(arm)
-    path = extraction_path(arm, scene.bushing, n=args.samples, arm_length=args.arm_length)
-    reports = [repeatability(arm, lc, stiffness, path) for lc in loads]
-    elastic = None
-    if args.compensate:
-        elastic = elastic_calibration(
-            arm,
-            stiffness,
-            path,
-            loads,
-            n_configurations=args.configs,
-            noise=args.noise,
-            prior_spread=None if args.prior_spread == 0 else args.prior_spread,
-            rng=args.seed,
-            progress=not args.no_progress,
-            accept_suspect=args.accept_suspect,
-        )
-    iso = {}
-    if args.iso_samples:
-        iso = iso9283_report(
-            MonteCarlo(arm, stiffness),
-            path.Q,
-            loads,
-            args.iso_samples,
-            args.iso_cycles,
-            rng=args.seed,
-            progress=not args.no_progress,
-        )
+    study = repeatability_study(
+        arm,
+        scene.bushing,
+        loads,
+        samples=args.samples,
+        arm_length=args.arm_length,
+        compensate=args.compensate,
+        configs=args.configs,
+        noise=args.noise,
+        prior_spread=None if args.prior_spread == 0 else args.prior_spread,
+        accept_suspect=args.accept_suspect,
+        iso_samples=args.iso_samples,
+        iso_cycles=args.iso_cycles,
+        seed=args.seed,
+        progress=not args.no_progress,
+    )
     if args.png is not None:
-        atomic_write_bytes(args.png, repeatability_png(reports, elastic.compensated if elastic else None))
+        atomic_write_bytes(args.png, study.png())
         commit_outputs()
     if args.json:
-        out: dict[str, object] = {"reports": [r.to_dict() for r in reports]}
-        if elastic:
-            out["elastic_calibration"] = elastic.to_dict()
-        if iso:
-            out["iso9283"] = iso
-            out["iso9283_noise"] = JointNoise.default().to_dict()
+        out = study.to_dict()
         if args.png is not None:
             out["png"] = report_path(args.png)
         print(json.dumps(out, indent=2))
         return 0
-    for line in repeatability_text(arm, path, reports, elastic, iso):
+    for line in study.text(arm):
         print(line)
     if args.png is not None:
         print(f"wrote {args.png}")

@@ -11,7 +11,8 @@ from bushing_pin.cli._args import check_outputs, commit_outputs, quantity, seed
 from bushing_pin.cli._common import add_model_options, load_belief, load_world_of
 from bushing_pin.io import atomic_write_text
 from bushing_pin.workflow import WorkflowSettings
-from bushing_pin.workflow.replacement import ReplacementRun, run_replacement
+from bushing_pin.workflow.replacement import run_replacement
+from bushing_pin.workflow.replacement_text import replacement_table
 
 EXAMPLES = """examples:
   bushing-pin simulate                             # plan + collision check, table per state
@@ -150,40 +151,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def plan_table(run: ReplacementRun) -> str:
-    """Human summary: per state duration (s) and minimum clearance (mm) with the closest pair."""
-    plan = run.plan
-    lines = [
-        f"model {run.model}; true robot {run.true_robot}",
-        f"scan: {run.scan_summary['effective_profiles']}/{run.scan_summary['profiles']} effective profiles, "
-        f"{run.scan_summary['points']} points; fitted axis {run.axis_error_deg:.4f} deg from the true one",
-        "true hooks at hook-up, distance from their true holes: "
-        + ", ".join(f"{k} {v * 1e3:.4f} mm" for k, v in run.landing_error.items())
-        + (f"; boom {run.hook_up.boom_angle * 1e3:.4f} mrad off the true axis" if run.hook_up else ""),
-        f"{'state':15s} {'time s':>8s} {'min clearance mm':>17s}  closest pair (segment)",
-    ]
-    for s in plan.states:
-        clear = f"{s.min_clearance * 1e3:17.1f}" if s.min_clearance is not None else f"{'-':>17s}"
-        pair = f"{s.pair[0]} / {s.pair[1]} ({s.label})" if s.pair else "not checked"
-        lines.append(f"{s.state:15s} {s.duration:8.1f} {clear}  {pair}")
-    lines.append(
-        f"total {plan.duration:.1f} s; margin {plan.margin * 1e3:.1f} mm; largest certified point step "
-        f"{plan.max_point_step * 1e3:.1f} mm; joint speed <= {plan.max_joint_speed_ratio:.3f} x limit; "
-        f"loaded hook on its lines <= {plan.max_hook_speed_lines * 1e3:.1f} mm/s "
-        f"(limit {plan.settings.hook_speed * 1e3:.1f}), while carried <= "
-        f"{plan.max_hook_speed_loaded * 1e3:.1f} mm/s (limit {plan.settings.carry_speed * 1e3:.1f})"
-    )
-    lines.append(
-        f"after the coarse positioning the nearest boom body is {plan.boom_clearance_at_scan * 1e3:.0f} mm "
-        "from the porcelain (paper: about 0.5 m lateral distance)"
-    )
-    if run.statics is not None:
-        lines += run.statics.table()
-    if run.refused:
-        lines.append(f"REFUSED: {run.refused}")
-    return "\n".join(lines)
-
-
 def run(args: argparse.Namespace) -> int:
     """Plan, check, print, optionally write the page."""
     check_outputs([("--html", args.html, (".html", ".htm"))])  # before any work: a bad path writes nothing
@@ -207,7 +174,7 @@ def run(args: argparse.Namespace) -> int:
             out.update(jsonable(budget.to_dict()))
         print(json.dumps(out, indent=2))
     else:
-        print(plan_table(result))
+        print(replacement_table(result))
         if budget is not None:
             print(budget.line())
         if args.html is not None:

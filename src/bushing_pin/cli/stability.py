@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from pathlib import Path
 
 from bushing_pin.cli._args import MASS_MAX, check_outputs, parse_joint_values, pos_float, quantity
@@ -13,7 +12,7 @@ from bushing_pin.errors import InvalidParameter
 from bushing_pin.io import atomic_write_bytes
 from bushing_pin.load.loadcase import PAPER_G
 from bushing_pin.statics.report_text import stability_text
-from bushing_pin.units import parse_angle
+from bushing_pin.units import parse_grade
 
 EXAMPLES = """examples:
   bushing-pin stability                                   # the bushing at maximum reach (the paper's FEA pose)
@@ -30,19 +29,10 @@ of the tipping load at the worst tilt) or an effort limit fails.
 
 def tilt_grade(text: str) -> float:
     """A floor tilt as a grade (``1%``, ``0.01``) or an angle (``0.5deg``); returns the grade (-)."""
-    t = text.strip()
     try:
-        if t.endswith("%"):
-            grade = float(t[:-1]) / 100.0
-        elif t[-1:].isalpha() or t.endswith("°"):
-            grade = math.tan(parse_angle(t))
-        else:
-            grade = float(t)
-    except (ValueError, InvalidParameter):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a grade (1%, 0.01) or an angle (0.5deg)") from None
-    if not math.isfinite(grade) or not 0.0 <= grade < 1.0:
-        raise argparse.ArgumentTypeError(f"tilt {text!r} must be a grade in [0, 100 %)")
-    return grade
+        return parse_grade(text)
+    except InvalidParameter as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -125,19 +115,10 @@ def run(args: argparse.Namespace) -> int:
         along = statics_along(statics, plan.segments, payload, state=args.legs, tilt=args.tilt)
         report["workflow"] = along.to_dict()
     if args.png is not None:
-        from bushing_pin.statics.plots import top_view_png
-        from bushing_pin.statics.supports import chassis_outline
+        from bushing_pin.statics.plots import snapshot_top_view_png
 
-        s = snap.series  # the figure is in base_link, like the statics
-        points = {
-            "machine centre of mass": s.machine_com[0],
-            "centre of mass with the payload": s.com[0],
-            "payload suspension point": s.suspension[0],
-        }
-        title = f"{args.legs} legs, {payload.mass:g} kg {payload.ratio_text}, margin {s.stability.margin[0]:.3f} m"
-        outline = chassis_outline(arm)
         track = None if along is None else along.com_track()
-        png = top_view_png(statics.supports, args.legs, points, track=track, outline=outline, title=title)
+        png = snapshot_top_view_png(arm, statics, snap, payload, args.legs, track)
         atomic_write_bytes(args.png, png)
         report["png"] = str(args.png)
     if args.json:

@@ -22,7 +22,7 @@ from bushing_pin.calibration.files import (
     calibrated_urdf,
     held_out_unit,
     predict_at_configurations,
-    read_campaign,
+    read_campaign_files,
 )
 from bushing_pin.calibration.identification import (
     GROSS_SIGMAS,
@@ -44,7 +44,7 @@ from bushing_pin.calibration.identification import (
 from bushing_pin.commission.campaign_options import PROVISIONAL, CampaignOptions
 from bushing_pin.commission.held_out import score_held_out
 from bushing_pin.commission.session_fit import SessionStage
-from bushing_pin.errors import CalibrationRefused
+from bushing_pin.errors import CalibrationRefused, InvalidParameter
 from bushing_pin.model import TOOL_FRAME
 from bushing_pin.verdict import Verdict, judge
 
@@ -98,12 +98,18 @@ class CampaignFit:
     prediction: Any = None  #: the :class:`~bushing_pin.calibration.identification.prediction.PredictionReport`
     left_out: tuple[str, ...] = ()  #: parameters fixed because these data do not determine them (name, se)
     gauge: Any = None  #: the URDF's :class:`~bushing_pin.calibration.identification.gauge.Gauge` (smallest offsets)
+    sources: tuple[Path, ...] = ()  #: every campaign file (several: one per tracker session), or ``()``: ``source``
+
+    @property
+    def source_names(self) -> str:
+        """The campaign file's name, or the names of its files (comma separated)."""
+        return ", ".join(p.name for p in self.sources) if self.sources else self.source.name
 
     def urdf(self, comment: str | None = None) -> str:
         """The calibrated URDF text (root: the measurement frame)."""
         if comment is None:
             sel = self.selection
-            comment = f"calibrated by bushing-pin from {self.source.name}" + (
+            comment = f"calibrated by bushing-pin from {self.source_names}" + (
                 f", model {sel.chosen} chosen by {sel.folds}-fold cross-validation" if sel is not None else ""
             )
         x = self.result.x if self.gauge is None else self.gauge.x  # structural trade-offs in the frames
@@ -132,11 +138,11 @@ class CampaignFit:
 
 
 def fit_campaign(
-    measurements: PathLike,
+    measurements: PathLike | Sequence[PathLike],
     urdf: PathLike,
     options: CampaignOptions | None = None,
     *,
-    held_out: PathLike | None = None,
+    held_out: PathLike | Sequence[PathLike] | None = None,
     progress: Callable[[int], object] | None = None,
     held_out_units: str | None = None,
     accept_suspect: bool = False,
@@ -145,10 +151,12 @@ def fit_campaign(
     """Read, screen, identify (and select), refuse if worse, validate: one campaign file.
 
     Args:
-        measurements: the campaign CSV (or the tracker export when ``options.joints`` is given).
+        measurements: the campaign CSV (or the tracker export when ``options.joints`` is given), or several
+            CSVs: one tracker session each (:mod:`~bushing_pin.calibration.files.campaigns`).
         urdf: the nominal URDF file.
         options: reading and fitting options.
-        held_out: a held-out campaign CSV to validate against.
+        held_out: a held-out campaign CSV to validate against, or several (one tracker session each when
+            ``options.held_out_registration`` registers their frames).
         progress: called with 1 after each cross-validated candidate.
         held_out_units: unit of the held-out file (``None``: its header's ``# units: mm``, else metres).
         accept_suspect: a failed self-check is a loud warning and the verdict goes into the report.
@@ -168,7 +176,10 @@ def fit_campaign(
     from bushing_pin.urdf_read import load_pin_model
 
     options = options or CampaignOptions()
-    measurements, urdf = Path(measurements), Path(urdf)
+    sources = _paths(measurements)
+    measurements, urdf = sources[0], Path(urdf)
+    if len(sources) > 1 and options.joints is not None:
+        raise InvalidParameter("--joints joins one tracker export: give one campaign file with it")
     chain = Chain(load_pin_model(urdf), list(options.markers) or [TOOL_FRAME])
     if options.joints is not None:
         from bushing_pin.calibration.files import join_campaign
@@ -184,8 +195,8 @@ def fit_campaign(
             convention=options.convention,
         )
     else:
-        parsed = read_campaign(
-            measurements, chain, units=options.units, fixed=options.fixed, convention=options.convention
+        parsed = read_campaign_files(
+            sources, chain, units=options.units, fixed=options.fixed, convention=options.convention
         )
     campaign = parsed.measured(measurements)
     from bushing_pin.calibration.identification import leave_out_undetermined, left_out_warning
@@ -194,14 +205,15 @@ def fit_campaign(
     predict_q = predict_at_configurations(predict_at, chain, options.fixed, options.convention)
     unit_checks = [fit_checks.campaign_unit_check(chain, campaign, options.units, "--units", "campaign")]
     fit_checks.refuse_unit(unit_checks[0], accept_suspect)
-    staged = SessionStage.start(chain, parsed, campaign, options.noise)  # tracker sessions (or one frame, checked)
+    # tracker sessions (or one frame, checked)
+    staged = SessionStage.start(chain, parsed, campaign, options.noise, options.session_frames)
     for check in staged.checks:
         unit_checks.append(check)
         fit_checks.refuse_unit(check, accept_suspect)
     campaign = staged.campaign
     fit_options = FitOptions(loss=cast(Any, options.loss), f_scale=options.f_scale)
     noise, gross, estimate = screen_and_estimate(chain, campaign, options.sigma, options.sigma_rot, fit_options)
-    gross_report = None if gross is None else gross_errors_report(gross, campaign, parsed.lines)
+    gross_report = None if gross is None else gross_errors_report(gross, campaign, parsed.lines, parsed.sources)
     if gross is not None and gross.dropped:
         staged = staged.kept(gross.kept)
         campaign = staged.campaign
@@ -230,8 +242,9 @@ def fit_campaign(
     else:
         result = identify(chain, campaign, noise, fit_options)
     result, left_out = leave_out_undetermined(chain, campaign, noise, fit_options, result)
-    staged, result = staged.refine(chain, result, options.loss)  # every session's base fitted jointly
+    staged, result = staged.refine(chain, result, options.loss)  # every session's frames fitted jointly
     campaign = staged.campaign
+    unit_checks += staged.checks_after(chain, result)  # one marker offset for every session?
     from bushing_pin.calibration.identification import rank_report
 
     ranks = rank_report(chain, result, campaign)
@@ -244,6 +257,7 @@ def fit_campaign(
     report: dict[str, object] = {
         "campaign": {
             "file": str(measurements),
+            **({"files": [str(p) for p in sources]} if len(sources) > 1 else {}),
             **campaign.to_dict(),
             "held_joints": list(parsed.held_joints),
             "ignored_columns": list(parsed.ignored_columns),
@@ -295,8 +309,16 @@ def fit_campaign(
     report["warnings"] = list(warnings)
     validation = None
     if held_out is not None:
-        held_out, unit = Path(held_out), held_out_unit(held_out, held_out_units)
-        parsed_ref = read_campaign(held_out, chain, units=unit, fixed=options.fixed, convention=options.convention)
+        held_outs = _paths(held_out)
+        held_out, unit = held_outs[0], held_out_unit(held_outs[0], held_out_units)
+        parsed_ref = read_campaign_files(
+            held_outs,
+            chain,
+            units=unit,
+            fixed=options.fixed,
+            convention=options.convention,
+            label_files=options.held_out_registration != "none",
+        )
         reference = parsed_ref.measured(held_out)
         unit_checks.append(fit_checks.campaign_unit_check(chain, reference, unit, "--held-out-units", "held-out file"))
         fit_checks.refuse_unit(unit_checks[-1], accept_suspect)
@@ -307,12 +329,13 @@ def fit_campaign(
             fit_checks.refuse_unit(scored.check, accept_suspect)
         if validation.rms_calibrated > validation.rms_nominal:
             raise CalibrationRefused(
-                f"calibration refused, nothing written: it predicts {held_out.name} worse (RMS "
+                f"calibration refused, nothing written: it predicts {', '.join(p.name for p in held_outs)} worse (RMS "
                 f"{validation.rms_calibrated * 1e3:.4g} mm) than the nominal model with its frames fitted "
                 f"({validation.rms_nominal * 1e3:.4g} mm); check both files (joints, units, gross errors)"
             )
         report["validation"] = {
             "file": str(held_out),
+            **({"files": [str(p) for p in held_outs]} if len(held_outs) > 1 else {}),
             "nominal_model": "nominal joints, base frame and markers fitted",
             **validation.to_dict(),
             **({"registration": scored.registration} if scored.registration is not None else {}),
@@ -341,7 +364,16 @@ def fit_campaign(
         prediction=prediction,
         left_out=tuple(left_out),
         gauge=gauge,
+        sources=tuple(sources) if len(sources) > 1 else (),
     )
+
+
+def _paths(files: PathLike | Sequence[PathLike]) -> list[Path]:
+    """One file, or several, as paths (at least one)."""
+    out = [Path(files)] if isinstance(files, (str, os.PathLike)) else [Path(p) for p in files]
+    if not out:
+        raise InvalidParameter("no campaign file given")
+    return out
 
 
 def refuse_if_worse_on_campaign(
@@ -368,15 +400,20 @@ def refuse_if_worse_on_campaign(
         )
 
 
-def gross_errors_report(gross: GrossErrors, campaign: Campaign, lines: Sequence[int]) -> dict:
-    """The ``gross_errors`` key of the report: method, threshold and every dropped measurement (SI)."""
+def gross_errors_report(
+    gross: GrossErrors, campaign: Campaign, lines: Sequence[int], sources: Sequence[str] = ()
+) -> dict:
+    """The ``gross_errors`` key of the report: method, threshold and every dropped measurement (SI).
+
+    ``sources``: the file of every observation (a campaign in several files), or ``()``.
+    """
 
     def where(k: int) -> dict:
-        return {"line": lines[k]} if lines else {"measurement": k}
+        return ({"file": sources[k]} if sources else {}) | ({"line": lines[k]} if lines else {"measurement": k})
 
     def configuration(c: int) -> str:
         k = int(np.flatnonzero(campaign.config == c)[0])
-        return f"line {lines[k]}" if lines else f"configuration {c}"
+        return (f"{sources[k]} " if sources else "") + (f"line {lines[k]}" if lines else f"configuration {c}")
 
     dropped = []
     for i, k in enumerate(gross.dropped):

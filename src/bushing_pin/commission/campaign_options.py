@@ -40,6 +40,8 @@ class CampaignOptions:
         held_out_registration: what is re-fitted on the held-out file before it is scored: ``none``,
             ``base`` or ``base+markers`` (:mod:`~bushing_pin.commission.held_out`).
         registration_fraction: share of every held-out session's configurations its frames are fitted on.
+        session_frames: what every tracker session of the campaign gets of its own: ``base`` (its base frame)
+            or ``base+markers`` (and its marker points / frames; :mod:`~bushing_pin.commission.session_fit`).
     """
 
     markers: tuple[str, ...] = (TOOL_FRAME,)
@@ -60,6 +62,7 @@ class CampaignOptions:
     root_link: str = ROOT_LINK
     held_out_registration: str = "none"
     registration_fraction: float = 0.25
+    session_frames: str = "base"
 
     def __post_init__(self) -> None:
         if (self.candidates or self.map) and self.cv is None:
@@ -96,6 +99,7 @@ class CampaignOptions:
             f_scale=float(d["f_scale"]),
             held_out_registration=str(d.get("held_out_registration", "none")),
             registration_fraction=float(d.get("registration_fraction", 0.25)),
+            session_frames=str(d.get("session_frames", "base")),
         )
 
     def to_dict(self) -> dict[str, object]:
@@ -118,4 +122,5 @@ class CampaignOptions:
             "f_scale": self.f_scale,
             "held_out_registration": self.held_out_registration,
             "registration_fraction": self.registration_fraction,
+            "session_frames": self.session_frames,
         }

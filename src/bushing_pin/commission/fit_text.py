@@ -119,6 +119,7 @@ def _gross_lines(gross: GrossErrors, n: int, report: dict | None, shown: int) ->
     ]
     for d in report["dropped"][:shown]:
         where = f"line {d['line']}" if "line" in d else f"measurement {d['measurement']}"
+        where = f"{d['file']} {where}" if "file" in d else where
         out.append(
             f"  {where}, marker {d['marker']}: {d['residual_m'] * 1e3:.4g} mm ({d['sigmas']:.3g} sigma); {d['why']}"
         )
@@ -129,13 +130,21 @@ def _gross_lines(gross: GrossErrors, n: int, report: dict | None, shown: int) ->
 
 def _session_lines(report: dict) -> list[str]:
     """Every tracker session's move and RMS, and the held-out registration (when there are any)."""
-    out = [
-        f"session {label}: {e['n_measurements']} measurements, base {e['move_from_first_m'] * 1e3:.1f} mm and "
-        f"{math.degrees(e['move_from_first_rad']):.2f} deg from the first session's; RMS nominal "
-        f"(its frames fitted) {e['nominal_frames_fitted_rms_m'] * 1e3:.4f} mm -> calibrated "
-        f"{e['calibrated_rms_m'] * 1e3:.4f} mm"
-        for label, e in report.get("sessions", {}).get("sessions", {}).items()
-    ]
+    out = []
+    for k, (label, e) in enumerate(report.get("sessions", {}).get("sessions", {}).items()):
+        out.append(
+            f"session {label}: {e['n_measurements']} measurements, base {e['move_from_first_m'] * 1e3:.1f} mm and "
+            f"{math.degrees(e['move_from_first_rad']):.2f} deg from the first session's; RMS nominal "
+            f"(its frames fitted) {e['nominal_frames_fitted_rms_m'] * 1e3:.4f} mm -> calibrated "
+            f"{e['calibrated_rms_m'] * 1e3:.4f} mm"
+        )
+        for m, d in e.get("marker_offset_from_first_m", {}).items() if k > 0 else ():
+            se = e["marker_offset_se_m"][m]
+            out.append(
+                f"  marker {m}: offset from the first session's ({', '.join(f'{v * 1e3:+.4f}' for v in d)}) mm, "
+                f"standard errors ({', '.join(f'{v * 1e3:.4f}' for v in se)}) mm, "
+                f"|offset| {e['marker_offset_norm_m'][m] * 1e3:.4f} mm"
+            )
     reg = report.get("validation", {}).get("registration")
     if reg is not None:
         lo, hi = reg["expected_band_m"]

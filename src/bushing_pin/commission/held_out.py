@@ -48,12 +48,12 @@ from bushing_pin.calibration.identification import (
     ValidationReport,
     base_vector,
     held_out_errors,
+    in_first_frame,
     kabsch,
     marker_rows,
     observation_jacobian,
     residuals,
     se3_exp,
-    to_first_frame,
     validate,
 )
 from bushing_pin.errors import InvalidParameter
@@ -133,8 +133,17 @@ def frame_check(validation: ValidationReport, campaign_nominal_rms: float) -> ve
     )
 
 
-def in_campaign_frame(reference: Campaign, labels: tuple[str, ...], frames: SessionFrames | None) -> Campaign:
+def in_campaign_frame(
+    chain: Chain,
+    result: CalibrationResult,
+    reference: Campaign,
+    labels: tuple[str, ...],
+    frames: SessionFrames | None,
+) -> Campaign:
     """A held-out file without registration, in the campaign's first frame (its sessions must be the campaign's).
+
+    With per-session markers (``--session-frames base+markers``) a held-out session's observations are also moved
+    onto the first session's markers (:func:`~bushing_pin.calibration.identification.sessions.in_first_frame`).
 
     Raises:
         InvalidParameter: a held-out session that is not a session of the campaign.
@@ -150,7 +159,7 @@ def in_campaign_frame(reference: Campaign, labels: tuple[str, ...], frames: Sess
         )
     assert frames is not None
     index = np.array([known.index(s) for s in labels], dtype=int)
-    return to_first_frame(reference, Sessions(known, index), frames)
+    return in_first_frame(chain, result.layout, result.x, reference, Sessions(known, index), frames)
 
 
 def _as_judged(reference: Campaign, layout_measurement: str) -> Campaign:
@@ -375,7 +384,9 @@ def score_held_out(
         base = chain.base_nominal @ se3_exp(result.x[result.layout.base_slice])
         return register_and_score(chain, result, nominal, reference, labels, mode, fraction, base)
     reference = (
-        in_campaign_frame(reference, labels, staged.frames) if reference.measurement != "distance" else reference
+        in_campaign_frame(chain, result, reference, labels, staged.frames)
+        if reference.measurement != "distance"
+        else reference
     )
     validation = validate(chain, result, campaign, reference, nominal=nominal)
     if reference.measurement == "distance":

@@ -92,6 +92,8 @@ def build_record(inputs, cal, he, prior, fit, scan, aim, plan, statics, budget, 
         "model_selection": None if cal.selection is None else cal.selection.to_dict(),
         "quality": cal.quality,
     }
+    if "sessions" in cal.report:  # tracker sessions: every session's frames, RMS (and marker offsets)
+        calibration["sessions"] = cal.report["sessions"]
     states = [
         {
             "state": s.state,

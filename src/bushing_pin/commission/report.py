@@ -147,6 +147,7 @@ def _calibration(record: Mapping[str, Any], figures: Mapping[str, bytes]) -> str
         ("parameters estimated", len(c["parameters"])),
         ("outliers / gross errors dropped", f"{len(c['outliers'])} / {c['gross_errors_dropped']}"),
         ("quality", _verdict(c["quality"])),
+        *_session_rows(c.get("sessions")),
     ]
     return (
         '<section id="calibration"><h2>Geometric calibration: residuals</h2>'
@@ -154,6 +155,26 @@ def _calibration(record: Mapping[str, Any], figures: Mapping[str, bytes]) -> str
         + _figure(*FIGURES[1], figures.get(FIGURES[1][0]))
         + "</section>"
     )
+
+
+def _session_rows(sessions: Mapping[str, Any] | None) -> list[tuple[str, str]]:
+    """One row per tracker session of the campaign: its base's move, its RMS, its marker offsets (none: one)."""
+    if not sessions:
+        return []
+    rows = []
+    for label, e in sessions["sessions"].items():
+        offsets = "".join(
+            f"; marker {m} offset {_mm(v, 4)} mm" for m, v in e.get("marker_offset_norm_m", {}).items() if v
+        )
+        rows.append(
+            (
+                f"tracker session {label}",
+                f"{e['n_measurements']} measurements; base {_mm(e['move_from_first_m'], 1)} mm, "
+                f"{math.degrees(e['move_from_first_rad']):.2f} deg from the first session's; RMS calibrated "
+                f"{_mm(e['calibrated_rms_m'], 4)} mm{offsets}",
+            )
+        )
+    return rows
 
 
 def _hand_eye(record: Mapping[str, Any]) -> str:

@@ -24,12 +24,14 @@ Every refusal is a :class:`~bushing_pin.errors.MalformedFile` naming the file, t
 from __future__ import annotations
 
 import json
+import math
 import re
+from pathlib import Path
 from typing import Any
 
 import yaml
 
-from bushing_pin.errors import MalformedFile, excerpt
+from bushing_pin.errors import InvalidParameter, MalformedFile, excerpt
 from bushing_pin.io.paths import PathLike, read_text_file
 
 #: Largest YAML or JSON file read (bytes); the packaged scene is about 2 kB.
@@ -249,3 +251,46 @@ def load_json_file(path: PathLike, what: str = "JSON file", max_bytes: int = MAX
         return json.loads(text, parse_int=integer, parse_constant=constant)
     except json.JSONDecodeError as exc:
         raise MalformedFile(f"{source}: line {exc.lineno}: not valid JSON: {_cut(exc.msg)}") from None
+
+
+def parse_fixed_joints(text: str | None, option: str = "--fixed-joints") -> dict[str, float]:
+    """Fixed joint values ``{joint: value}`` (m, rad) from ``J=V,J=V`` or a YAML file holding that mapping.
+
+    Args:
+        text: ``"hook_telescope=0.5,turntable=0.1"`` or the path of a YAML file ``{joint: value}``; empty or
+            None: no fixed joints.
+        option: the option named in error messages.
+
+    Raises:
+        InvalidParameter: a part without ``=``, a file that is not a mapping, or a value that is not a finite
+            number of magnitude at most 1e6.
+    """
+    if not text:
+        return {}
+    target = Path(text)
+    if target.is_file():
+        data = load_yaml_file(target, option)
+        if not isinstance(data, dict):
+            raise InvalidParameter(f"{option} {target}: expected a mapping joint: value")
+        items = list(data.items())
+    else:
+        items = []
+        for part in text.split(","):
+            name, sep, value = part.partition("=")
+            if not sep:
+                raise InvalidParameter(
+                    f"{option}: expected JOINT=VALUE[,JOINT=VALUE] or a YAML file, got {excerpt(part)}"
+                )
+            items.append((name.strip(), value.strip()))
+    out = {}
+    for name, value in items:
+        try:
+            number = float(value)
+        except (TypeError, ValueError, OverflowError):
+            number = float("nan")
+        if not (math.isfinite(number) and abs(number) <= 1e6):
+            raise InvalidParameter(
+                f"{option}: {excerpt(name)} = {excerpt(value)} is not a number of magnitude <= 1e6 (m or rad)"
+            )
+        out[str(name)] = number
+    return out

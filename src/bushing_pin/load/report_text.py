@@ -17,43 +17,25 @@ from bushing_pin.load.repeatability import ERRATA_NOTE
 
 if TYPE_CHECKING:
     from bushing_pin.load.elastic import ElasticResult
-    from bushing_pin.load.fit import FeaMatch
-    from bushing_pin.load.loadcase import LoadCase
     from bushing_pin.load.path import ExtractionPath
+    from bushing_pin.load.prediction import LoadPrediction
     from bushing_pin.load.repeatability import RepeatabilityReport
-    from bushing_pin.load.sensitivity import FeaSensitivity
     from bushing_pin.model import Manipulator
 
 
 def load_report(
     arm: Manipulator,
-    load: LoadCase,
-    q: np.ndarray,
-    D: np.ndarray,
-    roles: dict[str, str],
-    match: FeaMatch,
-    paper: tuple[float, float] | None,
-    sens: FeaSensitivity | None,
-    contrib: dict[str, np.ndarray],
-    *,
-    fea_given: bool,
-    fea_configuration: bool,
+    prediction: LoadPrediction,
 ) -> dict[str, Any]:
     """The ``load`` report as a JSON-ready dictionary (SI units).
 
     Args:
         arm: the manipulator.
-        load: the load case.
-        q: the configuration, shape ``(nq,)`` (m, rad).
-        D: the hooks' deflection twists in ``HOOK_FRAMES`` order, shape ``(2, 6)`` (m, rad; base_link).
-        roles: ``"fitted"`` or ``"predicted"`` per hook frame.
-        match: the stiffness matched to the FEA.
-        paper: the FEA's (total, x) deflection of this case (m), when it is a target of the fit.
-        sens: the FEA sensitivity, or None.
-        contrib: the displacement per compliance source, each shape ``(2, 6)`` (m, rad); may be empty.
-        fea_given: the FEA figures were given (``--fea``) rather than the paper's.
-        fea_configuration: ``q`` is the FEA configuration.
+        prediction: the deflection study (:func:`bushing_pin.load.prediction.predict_load`; SI).
     """
+    p = prediction
+    load, q, D, roles, match, paper = p.load, p.q, p.D, p.roles, p.match, p.paper
+    sens, contrib, fea_given, fea_configuration = p.sens, p.contrib, p.fea_given, p.fea_configuration
     out: dict[str, Any] = {
         "load": load.to_dict(),
         "q": q_json(arm.joint_names, q),
@@ -85,17 +67,7 @@ def load_report(
 
 def load_text(
     arm: Manipulator,
-    load: LoadCase,
-    q: np.ndarray,
-    D: np.ndarray,
-    roles: dict[str, str],
-    match: FeaMatch,
-    paper: tuple[float, float] | None,
-    sens: FeaSensitivity | None,
-    contrib: dict[str, np.ndarray],
-    *,
-    fea_given: bool,
-    fea_configuration: bool,
+    prediction: LoadPrediction,
 ) -> list[str]:
     """The ``load`` report as lines: load case, deflection table, stiffness match, sensitivity, breakdown.
 
@@ -104,6 +76,9 @@ def load_text(
     Returns:
         The lines, without trailing newlines.
     """
+    p = prediction
+    load, q, D, roles, match, paper = p.load, p.q, p.D, p.roles, p.match, p.paper
+    sens, contrib, fea_given, fea_configuration = p.sens, p.contrib, p.fea_given, p.fea_configuration
     lines: list[str] = []
     out = lines.append
     lower, upper = load.forces

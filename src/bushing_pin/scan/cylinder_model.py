@@ -16,11 +16,19 @@ Residuals (m):
   A ray that misses the current cylinder continues the residual from the touching ray
   (``-lam`` at the closest approach plus the radial gap divided by :data:`MIN_COS`), so the cost
   has no jump where a grazing ray starts to miss.
+
+The blocked products (:func:`normal_equations`, :func:`cylinder_residuals`) run a fused kernel that writes
+into a reused per-thread workspace (the Monte Carlo's fast path); inside :func:`bushing_pin.fastpath.reference`
+they run :func:`residual_and_jacobian` as before. The two agree to rounding.
 """
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
+
+from bushing_pin import fastpath
 
 #: Smallest |n . u| used in the range Jacobian (grazing rays would blow it up).
 MIN_COS = 0.1
@@ -119,6 +127,131 @@ def residual_and_jacobian(P: np.ndarray, D: np.ndarray | None, p: np.ndarray, d:
     return res, J, cos, (e1, e2)
 
 
+_LOCAL = threading.local()
+#: Rows of the fused kernel's workspace (:func:`_rows`).
+_WORK_ROWS = 23
+
+
+def _workspace(n: int) -> np.ndarray:
+    """A ``(_WORK_ROWS, n)`` scratch array of this thread, reused from call to call.
+
+    Fresh temporaries of a few thousand points each cost more in the allocator (pages mapped and returned)
+    than the arithmetic on them; the kernel writes into these rows instead (at most :data:`CHUNK` points).
+    """
+    buf = getattr(_LOCAL, "buf", None)
+    if buf is None or buf.size < _WORK_ROWS * n:
+        buf = _LOCAL.buf = np.empty(_WORK_ROWS * max(n, 1024))
+    return buf[: _WORK_ROWS * n].reshape(_WORK_ROWS, n)
+
+
+def _rows(P, D, p, d, R, *, jacobian: bool, basis=None):
+    """:func:`residual_and_jacobian` in rows: residuals ``(n,)``, ``J^T`` ``(5, n)`` or ``None``, ``|n . u|`` ``(n,)``.
+
+    The same quantities in another order of operations (coordinates as ``(3, n)`` rows from one product,
+    ``sqrt(u^2 + v^2)`` for the distance to the axis, reciprocals multiplied), written into this thread's
+    workspace (:func:`_workspace`): they agree to rounding, and the returned arrays are views of the
+    workspace, valid until the next call.
+    """
+    e1, e2 = perp_basis(d) if basis is None else basis
+    BT = np.array([e1, e2, d])
+    n = len(P)
+    W = _workspace(n)
+    X, Y = W[20:23], W[0:3]
+    np.subtract(P.T, p[:, None], out=X)
+    np.matmul(BT, X, out=Y)  # (3, n): u, v, w
+    uu, vv, ww = Y
+    if D is None:
+        rho, tmp, res, cos = W[3], W[4], W[5], W[6]
+        np.multiply(uu, uu, out=rho)
+        np.multiply(vv, vv, out=tmp)
+        rho += tmp
+        np.sqrt(rho, out=rho)
+        np.subtract(rho, R, out=res)
+        cos.fill(1.0)
+        if not jacobian:
+            return res, None, cos
+        q = tmp
+        np.maximum(rho, 1e-300, out=q)
+        np.divide(-1.0, q, out=q)
+        J = W[7:12]
+        np.multiply(uu, q, out=J[2])
+        np.multiply(vv, q, out=J[3])
+        np.multiply(ww, J[2], out=J[0])
+        np.multiply(ww, J[3], out=J[1])
+        J[4] = -1.0
+        return res, J, cos
+    Ad = W[3:6]
+    np.matmul(BT, D.T, out=Ad)  # the rays in the same basis
+    a1, a2 = Ad[0], Ad[1]
+    aa, bb, cc, disc, root, t1, t2 = W[6], W[7], W[8], W[9], W[10], W[11], W[12]
+    np.multiply(a1, a1, out=aa)
+    np.multiply(a2, a2, out=t1)
+    aa += t1
+    np.multiply(uu, a1, out=bb)
+    np.multiply(vv, a2, out=t1)
+    bb += t1
+    np.multiply(uu, uu, out=cc)
+    np.multiply(vv, vv, out=t1)
+    cc += t1
+    cc -= R * R
+    np.multiply(bb, bb, out=disc)
+    np.multiply(aa, cc, out=t1)
+    disc -= t1
+    np.abs(disc, out=root)
+    np.sqrt(root, out=root)
+    # entry root lam = (-bb - root) / aa, written without cancellation: -cc / (bb - root) when bb < 0
+    den, lam = t1, t2
+    np.subtract(root, bb, out=den)
+    den[den == 0.0] = 1e-300
+    with np.errstate(divide="ignore", invalid="ignore"):
+        np.divide(cc, den, out=den)
+        np.add(bb, root, out=lam)
+        np.negative(lam, out=lam)
+        np.maximum(aa, 1e-300, out=root)
+        np.divide(lam, root, out=lam)
+    np.copyto(lam, den, where=bb < 0.0)
+    miss = disc < 0.0
+    any_miss = bool(miss.any())
+    if any_miss:  # the ray's closest approach to the axis
+        lam[miss] = -bb[miss] / np.maximum(aa[miss], 1e-300)
+    H = W[6:9]  # the entry points (3, n)
+    np.multiply(Ad, lam, out=H)
+    H += Y
+    hu, hv, hw = H
+    hrho, inv, cos, res = W[9], W[10], W[11], W[13]
+    np.multiply(hu, hu, out=hrho)
+    np.multiply(hv, hv, out=inv)
+    hrho += inv
+    np.sqrt(hrho, out=hrho)
+    np.maximum(hrho, 1e-300, out=inv)
+    np.divide(1.0, inv, out=inv)
+    np.multiply(hu, a1, out=cos)
+    np.multiply(hv, a2, out=res)
+    cos += res
+    cos *= inv
+    np.abs(cos, out=cos)
+    np.maximum(cos, MIN_COS, out=cos)
+    np.negative(lam, out=res)
+    if any_miss:  # continuous at tangency: -lam + (distance - R) / MIN_COS
+        cos[miss] = MIN_COS
+        res[miss] += (hrho[miss] - R) / MIN_COS
+    if not jacobian:
+        return res, None, cos
+    q = inv
+    q /= cos  # d(-lam) = d(radial at the hit) / -(n . u) with n . u < 0 at an entry; a miss the opposite sign
+    if any_miss:
+        q[miss] *= -1.0
+    J = W[14:19]
+    np.multiply(hu, q, out=J[2])
+    np.multiply(hv, q, out=J[3])
+    np.multiply(hw, J[2], out=J[0])
+    np.multiply(hw, J[3], out=J[1])
+    np.divide(1.0, cos, out=J[4])
+    if any_miss:
+        J[4, miss] *= -1.0
+    return res, J, cos
+
+
 #: Points per block of the chunked products (memory of the fit: a few blocks of this many points
 #: beside the cloud itself, whatever its size).
 CHUNK = 1 << 16
@@ -128,9 +261,13 @@ def cylinder_residuals(P: np.ndarray, D: np.ndarray | None, p: np.ndarray, d: np
     """Residuals ``(n,)`` and ``|n . u|`` at the hit ``(n,)`` of :func:`residual_and_jacobian`, in blocks."""
     n = len(P)
     res, cos = np.empty(n), np.empty(n)
+    fast = fastpath.fast()
     for a in range(0, n, CHUNK):
         b = min(a + CHUNK, n)
-        r, _, c, _ = residual_and_jacobian(P[a:b], None if D is None else D[a:b], p, d, R)
+        if fast:
+            r, _, c = _rows(P[a:b], None if D is None else D[a:b], p, d, R, jacobian=False)
+        else:
+            r, _, c, _ = residual_and_jacobian(P[a:b], None if D is None else D[a:b], p, d, R)
         res[a:b], cos[a:b] = r, c
     return res, cos
 
@@ -144,6 +281,20 @@ def normal_equations(P: np.ndarray, D: np.ndarray | None, w: np.ndarray | None, 
     n = len(P)
     cost, A, g = 0.0, np.zeros((5, 5)), np.zeros(5)
     basis = perp_basis(d)
+    if fastpath.fast():  # the Jacobian's rows (5, n) fused with the products
+        for a in range(0, n, CHUNK):
+            b = min(a + CHUNK, n)
+            r, J, _ = _rows(P[a:b], None if D is None else D[a:b], p, d, R, jacobian=True, basis=basis)
+            assert J is not None
+            if w is not None:  # in place: the workspace's rows
+                sw = _workspace(b - a)[19]
+                np.sqrt(w[a:b], out=sw)
+                r *= sw
+                J *= sw
+            cost += float(r @ r)
+            A += J @ J.T
+            g += J @ r
+        return cost, A, g, basis
     for a in range(0, n, CHUNK):
         b = min(a + CHUNK, n)
         r, J, _, basis = residual_and_jacobian(P[a:b], None if D is None else D[a:b], p, d, R)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -17,7 +18,12 @@ from bushing_pin.io import atomic_write_bytes
 from bushing_pin.plotting import png_bytes
 from bushing_pin.scan.cylinder import CylinderFit
 
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
 _MAX_SCATTER = 5000
+#: Subplot margins (figure fractions) for the 13 x 5.5 in figure: its labels inside, the panels apart.
+_MARGINS = {"left": 0.02, "right": 0.97, "bottom": 0.1, "top": 0.9, "wspace": 0.15}
 
 
 def render_fit_png(
@@ -26,13 +32,33 @@ def render_fit_png(
     profile: np.ndarray | None = None,
     title: str = "bushing scan and cylinder fit",
 ) -> bytes:
-    """Render the figure and return the PNG bytes.
+    """Render the figure of :func:`fit_figure` and return the PNG bytes.
 
     Args:
         points: ``(N, 3)`` cloud (m).
         fit: its cylinder fit.
         profile: ``(N,)`` optional profile index for colouring.
         title: figure title.
+    """
+    return png_bytes(fit_figure(points, fit, profile, title))
+
+
+def fit_figure(
+    points: np.ndarray,
+    fit: CylinderFit,
+    profile: np.ndarray | None = None,
+    title: str = "bushing scan and cylinder fit",
+) -> Figure:
+    """The cloud with the fitted cylinder (3-D, mm) and the radial residuals over the unrolled surface.
+
+    Args:
+        points: ``(N, 3)`` cloud (m).
+        fit: its cylinder fit.
+        profile: ``(N,)`` optional profile index for colouring.
+        title: figure title.
+
+    Returns:
+        A matplotlib figure (Agg canvas, not attached to pyplot), 13 x 5.5 in at 110 dpi.
     """
     import matplotlib
 
@@ -93,8 +119,9 @@ def render_fit_png(
     ax2.set_ylabel("arc angle about the axis, from the arc middle (deg)")
     ax2.set_title(f"RMS {fit.rms * 1e3:.4f} mm, {fit.n_inliers}/{fit.n_points} inliers")
     fig.suptitle(title)
-    fig.tight_layout()
-    return png_bytes(fig)
+    # fixed margins for this fixed size (tight_layout measured every label: most of the figure's time)
+    fig.subplots_adjust(**_MARGINS)
+    return fig
 
 
 def save_fit_png(

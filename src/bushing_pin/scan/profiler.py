@@ -260,7 +260,7 @@ def take_profiles(
     m = o - bushing.tip
     # d, y_perp and m in each scanner frame (R^T v): a ray's dot product is then with its fan direction
     local = np.einsum("pji,pkj->pki", R, np.stack([np.broadcast_to(d, y.shape), y_perp, m], axis=1))
-    ud, b, um = (np.einsum("pi,ni->pn", local[:, j], rays) for j in range(3))
+    ud, b, um = (local @ rays.T).transpose(1, 0, 2)  # (P, n) each: one batched product
     a = 1.0 - ud * ud
     c = (np.einsum("ij,ij->i", y_perp, y_perp) - bushing.radius**2)[:, None]
     disc = b * b - a * c
@@ -276,15 +276,18 @@ def take_profiles(
     t = np.minimum(t_cyl, t_sph).reshape(-1)
     on_cylinder = (t_cyl <= t_sph).reshape(-1)
     keep = np.isfinite(t) & (t >= settings.min_range) & (t <= settings.max_range)
-    noise = np.zeros(P * n)
-    for k in range(P):  # the generator's draws in take_profile's order
-        if settings.sigma > 0:
-            noise[k * n : (k + 1) * n] = rng.standard_normal(n)
-        if settings.dropout > 0:
+    if settings.dropout > 0:
+        noise = np.zeros(P * n)
+        for k in range(P):  # the generator's draws in take_profile's order
+            if settings.sigma > 0:
+                noise[k * n : (k + 1) * n] = rng.standard_normal(n)
             keep[k * n : (k + 1) * n] &= rng.random(n) >= settings.dropout
+    else:  # the noise of profile after profile: one draw of the same stream
+        noise = rng.standard_normal(P * n) if settings.sigma > 0 else np.zeros(P * n)
     idx = np.flatnonzero(keep)
     profile, ray = idx // n, idx % n
-    u = np.einsum("kij,kj->ki", R[profile], rays[ray])
+    RT = R.transpose(0, 2, 1)  # the returns' rays in the base frame: the fan lies in the scanner's x-z plane
+    u = RT[:, 0][profile] * rays[ray, 0:1] + RT[:, 2][profile] * rays[ray, 2:3]
     tk = t[idx]
     hit = o[profile] + tk[:, None] * u
     cyl = on_cylinder[idx]

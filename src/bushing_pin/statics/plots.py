@@ -3,11 +3,17 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from bushing_pin.plotting import png_bytes
 from bushing_pin.statics.supports import SupportSet
+
+if TYPE_CHECKING:
+    from bushing_pin.model import Manipulator
+    from bushing_pin.statics.analysis import Snapshot, Statics
+    from bushing_pin.statics.payload import Payload
 
 
 def top_view_png(
@@ -78,3 +84,36 @@ def top_view_png(
     if title:
         ax.set_title(title, fontsize=9)
     return png_bytes(fig, dpi=dpi, bbox_inches="tight")
+
+
+def snapshot_top_view_png(
+    arm: Manipulator,
+    statics: Statics,
+    snap: Snapshot,
+    payload: Payload,
+    state: str,
+    track: np.ndarray | None = None,
+) -> bytes:
+    """The top view of one statics snapshot: supports, chassis, the centres of mass and the suspension point.
+
+    Args:
+        arm: the manipulator (its chassis outline).
+        statics: the statics model (its support sets).
+        snap: the snapshot at one configuration (its figures in ``base_link``, m).
+        payload: the payload (its mass, kg, and hook split in the title).
+        state: the support state in use (``"deployed"`` or ``"retracted"``).
+        track: ``(N, 2)`` or ``(N, 3)`` centre-of-mass track along a workflow (m), or None.
+
+    Returns:
+        PNG bytes.
+    """
+    from bushing_pin.statics.supports import chassis_outline
+
+    s = snap.series  # the figure is in base_link, like the statics
+    points = {
+        "machine centre of mass": s.machine_com[0],
+        "centre of mass with the payload": s.com[0],
+        "payload suspension point": s.suspension[0],
+    }
+    title = f"{state} legs, {payload.mass:g} kg {payload.ratio_text}, margin {s.stability.margin[0]:.3f} m"
+    return top_view_png(statics.supports, state, points, track=track, outline=chassis_outline(arm), title=title)

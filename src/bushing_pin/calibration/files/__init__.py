@@ -1,10 +1,12 @@
 """Calibration files: campaign CSVs, controller exports, joined tracker logs and the calibrated URDF.
 
-Campaign CSV files (:mod:`.csvio` over :mod:`.csvlayout` and :mod:`.csvtable`), the units a file states
+Campaign CSV files (:mod:`.csvio` over :mod:`.csvlayout` and :mod:`.csvtable`; several files as the tracker
+sessions of one campaign: :mod:`.campaigns`), the units a file states
 (:mod:`.units`), controller conventions (:mod:`.exports`), a tracker export joined with a joint log
 (:mod:`.join`) and the calibrated URDF (:mod:`.export`).
 """
 
+from bushing_pin.calibration.files.campaigns import read_campaign_files
 from bushing_pin.calibration.files.csvio import (
     UNITS,
     ParsedCampaign,
@@ -33,6 +35,7 @@ __all__ = [
     "join_campaign",
     "predict_at_configurations",
     "read_campaign",
+    "read_campaign_files",
     "read_measured_campaign",
     "write_calibrated_urdf",
     "write_campaign",

@@ -184,6 +184,7 @@ class ParsedCampaign:
     times: np.ndarray | None = None
     lines: tuple[int, ...] = ()  #: file line of every observation of a position/pose campaign (1-based)
     sessions: tuple[str, ...] = ()  #: tracker session label of every observation (``session`` column), or ``()``
+    sources: tuple[str, ...] = ()  #: file name of every observation of a campaign in several files, or ``()``
 
     @property
     def read_configurations(self) -> np.ndarray:

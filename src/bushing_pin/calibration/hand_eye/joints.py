@@ -41,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from bushing_pin import verdict
+from bushing_pin import fastpath, verdict
 from bushing_pin.blas import single_blas_thread
 from bushing_pin.calibration.hand_eye.artefact import ArtefactPrior, Plane, SphereArtefact
 from bushing_pin.calibration.hand_eye.checks import (
@@ -63,15 +63,17 @@ from bushing_pin.calibration.hand_eye.observability import (
     PSI_NAMES,
     HandEyeIdentifiability,
     determined,
+    determined_from_information,
     hand_eye_identifiability,
+    identifiability_from_information,
     marginal_information,
 )
 from bushing_pin.calibration.hand_eye.origin import OriginPrior
 from bushing_pin.calibration.hand_eye.result import HandEyeResult
+from bushing_pin.calibration.hand_eye.solve import NormalEquations
 from bushing_pin.calibration.hand_eye.start import sphere_start
 from bushing_pin.errors import DegenerateInput, InvalidParameter
 from bushing_pin.model import Manipulator
-from bushing_pin.verdict import relative_gradient
 
 #: Standard error per axis (m) standing for "no information" on a sphere's centre that no tracker measured.
 UNKNOWN_CENTRE = 1e3
@@ -193,34 +195,34 @@ def fit_scanner(
                 f"only {int(seen.sum())} of {len(r0)} returns see the artefact at |cos i| >= {options.min_cos}; "
                 "check the artefact's measured position and the configurations"
             )
-        Jd = every.subset(seen).jacobian(x0) / sigma
-        fixed, _ = determined(
-            Jd if extra is None else np.vstack([Jd, extra(x0)[1]]), prior.covariance, options.expected
+        subsets = _Subsets(every)
+        fixed, _ = determined_from_information(
+            _information(subsets.of(seen), x0, r0[seen], sigma, extra), prior.covariance, options.expected
         )
         free = np.concatenate([~fixed, np.ones(3, dtype=bool)])
         last = [x0]
 
         def solve(mask: np.ndarray) -> tuple:
-            res, x, J = solve_ranges(every.subset(mask), scan.ranges[mask], prior, last[0], free, options, extra)
+            res, x, N = solve_ranges(subsets.of(mask), scan.ranges[mask], prior, last[0], free, options, extra)
             last[0] = x
-            return res, x, J
+            return res, x, N
 
         if returns is None:
-            (res, x, J), seen, n_grazing, n_out, rounds = select_at_solution(
+            (res, x, N), seen, n_grazing, n_out, rounds = select_at_solution(
                 solve, evaluate, seen, min_cos=options.min_cos, threshold=options.outlier_threshold
             )
         else:
-            (res, x, J), n_grazing, n_out, rounds = solve(seen), int((~seen).sum()), 0, 1
+            (res, x, N), n_grazing, n_out, rounds = solve(seen), int((~seen).sum()), 0, 1
         rows = np.flatnonzero(seen)
         ambiguity = np.inf
         if candidates:
-            (res, x, J), ambiguity = _other_side(
-                candidates, (res, x, J), every.subset(seen), scan.ranges[rows], prior, free, options, extra
+            (res, x, N), ambiguity = _other_side(
+                candidates, (res, x, N), subsets.of(seen), scan.ranges[rows], prior, free, options, extra
             )
     n_data = len(rows)
-    Jf = J[:, free]
+    Af = N.information[np.ix_(free, free)]
     cov = np.zeros((9, 9))
-    cov[np.ix_(free, free)] = np.linalg.inv(Jf.T @ Jf)
+    cov[np.ix_(free, free)] = np.linalg.inv(Af)
     scale = np.array([options.expected[0]] * 3 + [options.expected[1]] * 3)
     for i in np.flatnonzero(fixed):  # not estimated: the expected mounting error is all that is known
         cov[i, i] = scale[i] ** 2
@@ -228,15 +230,16 @@ def fit_scanner(
     dof = max(n_data - int(free.sum()), 1)
     jMs0 = np.array(model.model.frames[model.frame_id(scan.scanner)].placement.homogeneous)
     jMs = jMs0 @ np.array(pin.exp6(pin.Motion(x[:6])).homogeneous)
-    loo, loo_rot, loo_t = _leave_one_out(Jf, res.fun, scan.profile[rows], free, scan.n_profiles) if options.loo else (
+    loo, loo_rot, loo_t = _leave_one_out(N, free, n_data, scan.n_profiles) if options.loo else (
         np.full(9, np.nan), np.full(scan.n_profiles, np.nan), np.full(scan.n_profiles, np.nan))  # fmt: skip
     counts = np.bincount(scan.profile[rows], minlength=scan.n_profiles)
-    prms = np.array([np.sqrt(np.mean(r[scan.profile[rows] == k] ** 2)) * sigma if counts[k] else np.nan
-                     for k in range(scan.n_profiles)])  # fmt: skip
+    with np.errstate(invalid="ignore", divide="ignore"):  # a profile without returns: NaN
+        prms = np.sqrt(np.bincount(scan.profile[rows], weights=r**2, minlength=scan.n_profiles) / counts) * sigma
+    prms[counts == 0] = np.nan
     result = HandEyeResult(
         scanner=scan.scanner, psi=x[:6].copy(), placement=jMs, artefact=prior.artefact.moved(x[6:]), covariance=cov,
-        identifiability=hand_eye_identifiability(J[:n_data] if extra is None else np.vstack([J[:n_data], extra(x)[1]]),
-                                        prior.covariance, options.expected, fixed),
+        identifiability=identifiability_from_information(N.ranges + N.extra, prior.covariance, options.expected,
+                                                         fixed),
         rms_range=float(np.sqrt(np.mean((r * sigma) ** 2))), variance_factor=float(r @ r / dof), n_returns=n_data,
         kept=rows, n_grazing=n_grazing, n_outliers=n_out, nfev=int(res.nfev), options=options, loo_std_errors=loo,
         loo_rotation=loo_rot, loo_translation=loo_t, profile_rms=prms, rounds=rounds, centre_known=not candidates,
@@ -244,7 +247,7 @@ def fit_scanner(
     )  # fmt: skip
     checks = placement_checks(
         converged=res.converged,
-        rel_grad=relative_gradient(Jf, res.fun),
+        rel_grad=_relative_gradient(Af, N.gradient[free], res.fun),
         variance_factor=result.variance_factor,
         dof=dof,
         rotation_se=result.rotation_se,
@@ -263,31 +266,71 @@ def fit_scanner(
 
 
 def _leave_one_out(
-    Jf: np.ndarray, f: np.ndarray, profile: np.ndarray, free: np.ndarray, n_profiles: int
+    N: NormalEquations, free: np.ndarray, n: int, n_profiles: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(jackknife SE (9,), rotation (P,), translation (P,))`` of the leave-one-profile-out estimates.
 
     Each is one Gauss-Newton step from the solution without the profile's rows (the gradient is zero at the
     solution, so the step is ``(H - J_k^T J_k)^-1 J_k^T f_k``): first order in the profile's influence, and
-    one ``(9, 9)`` solve per profile instead of a refit of every other return.
+    one ``(9, 9)`` solve per profile instead of a refit of every other return (``n`` returns in all).
     """
-    n = len(profile)
-    H = Jf.T @ Jf
-    dev, rot, tr = [], np.full(n_profiles, np.nan), np.full(n_profiles, np.nan)
-    for k in np.unique(profile):
-        sel = np.flatnonzero(profile == k)
-        Jk, fk = Jf[sel], f[sel]
-        try:
-            d = np.linalg.solve(H - Jk.T @ Jk, Jk.T @ fk)
-        except np.linalg.LinAlgError:  # the profile alone determines a parameter
-            continue
-        full = np.zeros(9)
-        full[free] = d
-        dev.append(full)
-        rot[k], tr[k] = np.linalg.norm(full[3:6]), np.linalg.norm(full[:3])
+    every = bool(np.all(free))
+    H = N.information if every else N.information[np.ix_(free, free)]
+    Hk = N.profile_information if every else N.profile_information[:, free][:, :, free]
+    gk = N.profile_gradient[:, free]
+    rot, tr = np.full(n_profiles, np.nan), np.full(n_profiles, np.nan)
+    try:  # every profile at once; one that alone determines a parameter is left out one at a time
+        D = np.linalg.solve(H - Hk, gk[:, :, None])[:, :, 0]
+        ok = np.ones(len(D), dtype=bool)
+    except np.linalg.LinAlgError:
+        D, ok = np.zeros(gk.shape), np.zeros(len(gk), dtype=bool)
+        for i in range(len(gk)):
+            try:
+                D[i], ok[i] = np.linalg.solve(H - Hk[i], gk[i]), True
+            except np.linalg.LinAlgError:
+                continue
+    dev = np.zeros((int(ok.sum()), 9))
+    dev[:, free] = D[ok]
+    rot[N.profiles[ok]] = np.linalg.norm(dev[:, 3:6], axis=1)
+    tr[N.profiles[ok]] = np.linalg.norm(dev[:, :3], axis=1)
     if len(dev) < 4 or n < 20:
         return np.full(9, np.nan), rot, tr
-    return jackknife_se(np.array(dev)), rot, tr
+    return jackknife_se(dev), rot, tr
+
+
+def _relative_gradient(A: np.ndarray, g: np.ndarray, f: np.ndarray) -> float:
+    """:func:`~bushing_pin.verdict.relative_gradient` of normal equations: ``|J_k| = sqrt(A_kk)``, ``g = J^T f``."""
+    norms = np.maximum(np.sqrt(np.maximum(np.diag(A), 0.0)), 1e-300)
+    return float(np.max(np.abs(g) / (norms * max(float(np.linalg.norm(f)), 1e-300)))) if g.size else 0.0
+
+
+def _information(ranges: RangeModel, x: np.ndarray, f: np.ndarray, sigma: float, extra) -> np.ndarray:
+    """``(9, 9)`` ``J^T J`` of the whitened range rows at ``x`` and the extra rows (``f``: the ranges' residuals)."""
+    if fastpath.fast():
+        H = ranges.normal(x, f)[1].sum(axis=0) / sigma**2
+    else:  # the reference arithmetic: the rows stacked
+        J = ranges.jacobian(x) / sigma
+        J = J if extra is None else np.vstack([J, extra(x)[1]])
+        return J.T @ J
+    if extra is not None:
+        Je = extra(x)[1]
+        H = H + Je.T @ Je
+    return H
+
+
+class _Subsets:
+    """The models of some returns of ``every``, the last one kept (the selection often asks for it again)."""
+
+    def __init__(self, every: RangeModel) -> None:
+        self.every = every
+        self.mask: np.ndarray | None = None
+        self.model: RangeModel | None = None
+
+    def of(self, mask: np.ndarray) -> RangeModel:
+        """The model of the returns ``mask`` (``(K,)`` bool)."""
+        if self.model is None or self.mask is None or not np.array_equal(mask, self.mask):
+            self.mask, self.model = mask.copy(), self.every.subset(mask)
+        return self.model
 
 
 def _other_side(candidates, state, ranges, measured, prior, free, options, extra):

@@ -12,6 +12,12 @@ The same quantities as :class:`~bushing_pin.calibration.hand_eye.measurement.Ran
   (``nu`` the incidence bounded at :data:`~bushing_pin.calibration.hand_eye.artefact.MIN_COS`), and
   ``dt/dc = R_k E_R w``, one ``(3, 3) @ (3, K_k)`` product per profile when the returns are sorted by
   profile (as scanned), else from the rotations gathered per return once;
+* the solver needs the Jacobian only through its normal equations: :meth:`SphereKernel.normal` gives each
+  profile's ``J_k^T J_k`` and ``J_k^T f_k`` without forming the rows. A return's row is ``T_k v_i`` with
+  ``v_i = [a, b u_i]`` (``a = 1 / (r nu)``, ``b = t a``: ``w = a m'_k + b u``, ``t (u x w) = b (u x m'_k)``)
+  and ``T_k`` ``(9, 4)`` per profile, so the sums are ``T_k V_k T_k^T``, ``V_k`` the Gram matrix of
+  ``[v_i; f_i]`` over the profile's block (one small product per profile; a fan in the scanner's x-z plane
+  has ``u_y = 0`` and one row less);
 * the per-profile values reach the returns by :func:`numpy.repeat` of the profiles' counts (sorted) or a
   gather. A subset slices the per-return arrays (contiguous copies), it does not rebuild them.
 """
@@ -43,19 +49,27 @@ class SphereKernel:
         profile: np.ndarray,
         sphere: SphereArtefact,
         *,
-        _gathered: tuple[np.ndarray, np.ndarray | None] | None = None,
+        _gathered: tuple | None = None,
     ) -> None:
         self.R, self.p, self.profile, self.sphere = R, p, profile, sphere
         if _gathered is None:
             u = np.ascontiguousarray(np.asarray(rays, dtype=float).T)  # (3, K)
+            self.uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2]
+            # returns sorted by profile (as scanned): per-profile blocks instead of per-return gathers
+            self.sorted = bool(len(profile) == 0 or np.all(np.diff(profile) >= 0))
         else:
-            u = _gathered[0]
+            u, self.uu, self.sorted = _gathered[0], _gathered[2], _gathered[3]
         self.u = u
-        self.uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2]
-        # returns sorted by profile (as scanned): per-profile blocks instead of per-return gathers
-        self.sorted = bool(len(profile) == 0 or np.all(np.diff(profile) >= 0))
-        self.counts = np.bincount(profile, minlength=len(R)) if self.sorted else None
-        self.bounds = np.concatenate([[0], np.cumsum(self.counts)]) if self.counts is not None else None
+        # a fan in the scanner's x-z plane (every profiler here): the y components are zero, one row less to sum
+        self._cols = [0, 1, 3] if len(u[1]) and not np.any(u[1]) else [0, 1, 2, 3]
+        counts = np.bincount(profile, minlength=len(R))
+        self.counts = counts if self.sorted else None
+        self.bounds = np.concatenate([[0], np.cumsum(counts)]) if self.sorted else None
+        # the returns in profile order, and where each profile's block starts (the normal equations' sums)
+        self._order = None if self.sorted else np.argsort(profile, kind="stable")
+        self._blocks = np.concatenate([[0], np.cumsum(counts)])
+        self._present = np.flatnonzero(counts > 0)
+        self._slices = [slice(int(self._blocks[k]), int(self._blocks[k + 1])) for k in self._present]
         self.Rg: np.ndarray | None = None
         if not self.sorted:
             self.Rg = (
@@ -65,20 +79,76 @@ class SphereKernel:
             )
         self._x: np.ndarray | None = None
         self._state: tuple = ()
+        self._xc: bytes | None = None
+        self._core_state: tuple = ()
+        self._incidence: tuple | None = None
+        self._xn: bytes | None = None
+        self._fn: bytes | None = None
+        self._normal: tuple = ()
 
     def subset(self, keep: np.ndarray) -> SphereKernel:
-        """The kernel of some of its returns (the gathered arrays sliced, not rebuilt)."""
+        """The kernel of some of its returns (``keep``: mask or indices; the gathered arrays sliced, not rebuilt)."""
+        rows = np.flatnonzero(keep) if np.asarray(keep).dtype == bool else np.asarray(keep, dtype=int)
         return SphereKernel(
             self.R,
             self.p,
             None,
-            self.profile[keep],
+            self.profile[rows],
             self.sphere,
             _gathered=(
-                np.ascontiguousarray(self.u[:, keep]),
-                None if self.Rg is None else np.ascontiguousarray(self.Rg[:, keep]),
+                np.take(self.u, rows, axis=1),
+                None if self.Rg is None else np.take(self.Rg, rows, axis=1),
+                self.uu[rows],
+                bool(self.sorted and (len(rows) == 0 or np.all(np.diff(rows) > 0))),
             ),
         )
+
+    def _core(self, x: np.ndarray) -> tuple:
+        """``(t (K,), b (K,), m' (3, K), hit (K,) or None: all hit, E_R (3, 3), m'_k (P, 3))`` at ``x`` (cached).
+
+        Only what a range needs (the residual of a trial step); the incidence and the Jacobian's terms follow
+        from it (:meth:`state`, :meth:`normal`).
+        """
+        key = np.asarray(x, dtype=float).tobytes()
+        if key == self._xc:
+            return self._core_state
+        E = np.array(pin.exp6(pin.Motion(x[:6])).homogeneous)
+        ER, Et = E[:3, :3], E[:3, 3]
+        centre = self.sphere.centre + np.asarray(x[6:], dtype=float)
+        cs = np.einsum("pji,pj->pi", self.R, centre - self.p)  # the centre in each profile's scanner frame
+        mp = (Et - cs) @ ER  # (P, 3): E_R^T (E_t - cs_k), the ray origin relative to the centre, corrected frame
+        mk = self._per_return(np.ascontiguousarray(mp.T))  # (3, K)
+        b = np.einsum("ij,ij->j", self.u, mk)
+        radius = self.sphere.radius
+        t = b * b
+        t -= self._per_return(np.einsum("pi,pi->p", mp, mp) - radius**2)  # the discriminant
+        with np.errstate(invalid="ignore"):
+            np.sqrt(t, out=t)
+            t += b
+            np.negative(t, out=t)  # -b - sqrt(disc); NaN where the discriminant is negative
+            every = bool(len(t) == 0 or t.min() > 0)  # (NaN is not)
+            hit = None if every else t > 0
+        if hit is not None:
+            t = np.where(hit, t, -b)  # a miss: the closest approach
+        self._xc, self._core_state = key, (t, b, mk, hit, ER, mp)
+        self._incidence = None
+        return self._core_state
+
+    def _cos(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray | float]:
+        """``(cos (K,), rho (K,) or the radius)`` at ``x``: the signed incidence and the normal's length."""
+        t, b, mk, hit, _, _ = self._core(x)
+        if self._incidence is not None:
+            return self._incidence
+        radius = self.sphere.radius
+        rho: np.ndarray | float = radius
+        if hit is not None:
+            q = mk + t * self.u
+            rho = np.where(hit, radius, np.maximum(np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2]), 1e-300))
+        cos = t * self.uu
+        cos += b
+        cos /= rho
+        self._incidence = (cos, rho)
+        return self._incidence
 
     def state(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(t (K,), q (3, K), rho (K,), cos (K,), E_R (3, 3))`` at ``x`` (module docstring; cached per ``x``).
@@ -88,29 +158,10 @@ class SphereKernel:
         """
         if self._x is not None and np.array_equal(x, self._x):
             return self._state
-        E = np.array(pin.exp6(pin.Motion(x[:6])).homogeneous)
-        ER, Et = E[:3, :3], E[:3, 3]
-        centre = self.sphere.centre + np.asarray(x[6:], dtype=float)
-        cs = np.einsum("pji,pj->pi", self.R, centre - self.p)  # the centre in each profile's scanner frame
-        mp = (Et - cs) @ ER  # (P, 3): E_R^T (E_t - cs_k), the ray origin relative to the centre, corrected frame
-        mk = self._per_return(np.ascontiguousarray(mp.T))  # (3, K)
-        u = self.u
-        b = u[0] * mk[0] + u[1] * mk[1] + u[2] * mk[2]
-        radius = self.sphere.radius
-        disc = b * b - (self._per_return(np.einsum("pi,pi->p", mp, mp)) - radius**2)
-        with np.errstate(invalid="ignore"):
-            t = -b - np.sqrt(disc)
-        hit = (disc >= 0) & (t > 0)
-        every = bool(hit.all())
-        if not every:
-            t = np.where(hit, t, -b)  # a miss: the closest approach
-        q = mk + t * u
-        if every:
-            rho = np.full(len(t), radius)
-        else:
-            rho = np.where(hit, radius, np.maximum(np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2]), 1e-300))
-        cos = (b + t * self.uu) / rho
-        self._x, self._state = x.copy(), (t, q, rho, cos, ER)
+        t, _, mk, _, ER, _ = self._core(x)
+        cos, rho = self._cos(x)
+        q = mk + t * self.u
+        self._x, self._state = x.copy(), (t, q, np.broadcast_to(rho, t.shape), cos, ER)
         return self._state
 
     def _per_return(self, a: np.ndarray) -> np.ndarray:
@@ -121,11 +172,11 @@ class SphereKernel:
 
     def ranges(self, x: np.ndarray) -> np.ndarray:
         """``(K,)`` predicted ranges at ``x`` (m)."""
-        return self.state(x)[0]
+        return self._core(x)[0]
 
     def cosines(self, x: np.ndarray) -> np.ndarray:
         """``(K,)`` ``|n . u|`` at ``x``."""
-        return np.abs(self.state(x)[3])
+        return np.abs(self._cos(x)[0])
 
     def jacobian_t(self, x: np.ndarray) -> np.ndarray:
         """``(9, K)`` the derivative of the ranges w.r.t. ``x = [psi; dc]``, transposed (m per m or rad)."""
@@ -153,3 +204,62 @@ class SphereKernel:
         for i in range(3):
             JT[6 + i] = Rg[3 * i] * Ew[0] + Rg[3 * i + 1] * Ew[1] + Rg[3 * i + 2] * Ew[2]
         return JT
+
+    def normal(self, x: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(profiles (m,), H (m, 9, 9), g (m, 9))``: ``J_k^T J_k`` and ``J_k^T f_k`` of each profile with returns.
+
+        ``J`` is :meth:`jacobian_t` transposed (the ranges' derivative, m per m or rad), ``f`` ``(K,)`` any
+        weights of the returns (the solver's residuals). The rows are never formed: a return's row is
+        ``T_k v_i``, ``v_i = [a, b u_i]`` (``a = 1 / (rho nu)``, ``b = t a``; module docstring: ``w = a m'_k + b u``,
+        ``t (u x w) = b (u x m'_k)``) and ``T_k`` ``(9, 4)`` per profile, so the sums are ``T_k V_k T_k^T`` with
+        ``V_k`` the ``(5, 5)`` Gram matrix of ``[v_i; f_i]`` over the profile (``(4, 4)`` for a fan in the
+        scanner's x-z plane, ``u_y = 0``: every profiler here). Cached per ``(x, f)``.
+        """
+        key, fkey = np.asarray(x, dtype=float).tobytes(), np.asarray(f, dtype=float).tobytes()
+        if key == self._xn and fkey == self._fn:
+            return self._normal
+        t, _, _, _, ER, mp = self._core(x)
+        cos, rho = self._cos(x)
+        nu = np.abs(cos)  # the incidence bounded at MIN_COS, its sign kept
+        np.maximum(nu, MIN_COS, out=nu)
+        np.copysign(nu, cos, out=nu)
+        cols = self._cols
+        m = len(cols)
+        Z = np.empty((m + 1, len(t)))
+        if isinstance(rho, float):
+            np.divide(1.0 / rho, nu, out=Z[0])  # a = 1 / (rho nu)
+        else:
+            np.multiply(nu, rho, out=Z[0])
+            np.divide(1.0, Z[0], out=Z[0])
+        if m == 4:
+            np.multiply(self.u, t * Z[0], out=Z[1:4])  # b u = t a u
+        else:
+            np.multiply(self.u[0::2], t * Z[0], out=Z[1:3])
+        Z[m] = f
+        if self._order is not None:
+            Z = Z[:, self._order]
+        present = self._present
+        V = np.empty((len(present), m + 1, m + 1))
+        for i, s in enumerate(self._slices):
+            z = Z[:, s]
+            np.matmul(z, z.T, out=V[i])
+        T = self._transform(x, ER, mp[present], self.R[present])[:, :, cols]
+        TV = T @ V[:, :m, :m]
+        H = TV @ T.transpose(0, 2, 1)
+        g = (T @ V[:, :m, m:])[:, :, 0]
+        self._xn, self._fn, self._normal = key, fkey, (present, H, g)
+        return self._normal
+
+    @staticmethod
+    def _transform(x: np.ndarray, ER: np.ndarray, mp: np.ndarray, R: np.ndarray) -> np.ndarray:
+        """``(m, 9, 4)`` ``T_k``: a return's Jacobian row from ``[a, b u]`` (:meth:`normal`) at profiles ``m'_k``."""
+        L = np.zeros((len(mp), 6, 4))  # [w; u x (t w)] = L_k [a; b u]: w = a m' + b u, b u x m' = -[m']x (b u)
+        L[:, 0:3, 0] = mp
+        L[:, 0, 1] = L[:, 1, 2] = L[:, 2, 3] = 1.0
+        L[:, 3, 2], L[:, 3, 3] = mp[:, 2], -mp[:, 1]
+        L[:, 4, 1], L[:, 4, 3] = -mp[:, 2], mp[:, 0]
+        L[:, 5, 1], L[:, 5, 2] = mp[:, 1], -mp[:, 0]
+        T = np.empty((len(mp), 9, 4))
+        T[:, :6] = -(np.array(pin.Jexp6(pin.Motion(x[:6]))).T @ L)
+        T[:, 6:] = (R @ ER) @ L[:, :3]  # dt/dc = R_k E_R w
+        return T

@@ -127,16 +127,35 @@ def simulate_artefact_scan(
         return _simulate_loop(truth, artefact, scanner, Q, station, settings, gen, rays_s)
     n = len(rays_s)
     R, p = scanner_placements(truth, Q, scanner)
-    dirs = np.einsum("ij,pkj->pik", rays_s, R).reshape(-1, 3)  # every ray of every profile at once (W)
-    t, _ = artefact.intersect(np.repeat(p, n, axis=0), dirs)
+    if isinstance(artefact, SphereArtefact):  # in each profile's scanner frame: the fan needs no rotation
+        t = _sphere_ranges(R, p, rays_s, artefact).ravel()
+    else:
+        dirs = np.einsum("ij,pkj->pik", rays_s, R).reshape(-1, 3)  # every ray of every profile at once (W)
+        t, _ = artefact.intersect(np.repeat(p, n, axis=0), dirs)
     keep = np.isfinite(t) & (t >= settings.min_range) & (t <= settings.max_range)
-    noise = np.empty(len(t))
-    for k in range(len(Q)):  # the generator's draws in the loop's order: noise, then dropout, per profile
-        noise[k * n : (k + 1) * n] = gen.standard_normal(n) * settings.sigma
-        if settings.dropout > 0:
+    if settings.dropout > 0:
+        noise = np.empty(len(t))
+        for k in range(len(Q)):  # the generator's draws in the loop's order: noise, then dropout, per profile
+            noise[k * n : (k + 1) * n] = gen.standard_normal(n) * settings.sigma
             keep[k * n : (k + 1) * n] &= gen.random(n) >= settings.dropout
+    else:  # the profiles' noise drawn one after the other: one call draws the same numbers
+        noise = gen.standard_normal(len(t)) * settings.sigma
     idx = np.flatnonzero(keep)
     return ArtefactScan(scanner, Q, station, idx // n, rays_s[idx % n], t[idx] + noise[idx], t[idx])
+
+
+def _sphere_ranges(R: np.ndarray, p: np.ndarray, rays: np.ndarray, sphere: SphereArtefact) -> np.ndarray:
+    """``(P, n)`` first-hit ranges on ``sphere`` of the fan ``rays`` ``(n, 3)`` from each scanner placement (m).
+
+    ``R (P, 3, 3), p (P, 3)``: the scanner's placements; the fan is in the scanner frame. ``inf``: a miss, as
+    :meth:`SphereArtefact.intersect` (which works in the world; here the centre is moved once per profile).
+    """
+    cs = np.einsum("pji,pj->pi", R, sphere.centre - p)  # the centre in each profile's scanner frame
+    b = -(cs @ rays.T)  # u . (o - c)
+    disc = b * b - (np.einsum("pi,pi->p", cs, cs) - sphere.radius**2)[:, None]
+    with np.errstate(invalid="ignore"):
+        t = -b - np.sqrt(disc)
+    return np.where((disc >= 0) & (t > 0), t, np.inf)
 
 
 def _simulate_loop(truth, artefact, scanner, Q, station, settings, gen, rays_s) -> ArtefactScan:
@@ -169,10 +188,15 @@ def _simulate_loop(truth, artefact, scanner, Q, station, settings, gen, rays_s) 
 # ---------------------------------------------------------------- the measurement model
 def scanner_placements(model: Manipulator, Q: np.ndarray, scanner: str) -> tuple[np.ndarray, np.ndarray]:
     """``(R (P, 3, 3), p (P, 3))``: the model's scanner placement at every configuration of ``Q``."""
-    Q = np.atleast_2d(Q)
+    Q = np.atleast_2d(np.asarray(Q, dtype=float))
+    fid = model.frame_id(scanner)
+    if Q.shape[1:] != (model.nq,) or not np.all(np.isfinite(Q)):
+        for q in Q:  # the configuration's own message
+            model.check_configuration(q)
+    kin = model.kinematics()  # one workspace, the configurations checked at once
     R, p = np.empty((len(Q), 3, 3)), np.empty((len(Q), 3))
     for k, q in enumerate(Q):
-        M = model.frame_placement(q, scanner)
+        M = kin.placement(q, fid)
         R[k], p[k] = M.rotation, M.translation
     return R, p
 
@@ -202,7 +226,9 @@ class RangeModel:
         profile: np.ndarray | None = None,
     ) -> None:
         self.profile = np.arange(len(rays)) if profile is None else np.asarray(profile, dtype=int)
-        self.R, self.p, self.rays, self.prior = np.asarray(R0), np.asarray(p0), rays, prior
+        self.R, self.p, self.prior = np.asarray(R0), np.asarray(p0), prior
+        self._rays: np.ndarray | None = rays
+        self._rays_of: tuple[np.ndarray, np.ndarray] | None = None  # (parent's rays, rows): gathered when asked
         self._kernel: SphereKernel | None = None
         self._x: np.ndarray | None = None
         self._cache: tuple = ()
@@ -231,11 +257,22 @@ class RangeModel:
         R, p = scanner_placements(model, scan.Q, scan.scanner)
         return cls(R, p, scan.rays[rows], prior, scan.profile[rows])
 
+    @property
+    def rays(self) -> np.ndarray:
+        """``(K, 3)`` unit ray directions in the scanner frame."""
+        if self._rays is None:
+            assert self._rays_of is not None
+            self._rays = self._rays_of[0][self._rays_of[1]]
+        return self._rays
+
     def subset(self, keep: np.ndarray) -> RangeModel:
-        """The model of some of its returns."""
-        out = RangeModel(self.R, self.p, self.rays[keep], self.prior, self.profile[keep])
-        if self._kernel is not None:
-            out._kernel = self._kernel.subset(keep)
+        """The model of some of its returns (``keep``: a ``(K,)`` mask or indices)."""
+        rows = np.flatnonzero(keep) if np.asarray(keep).dtype == bool else np.asarray(keep, dtype=int)
+        if self._kernel is None:
+            return RangeModel(self.R, self.p, self.rays[rows], self.prior, self.profile[rows])
+        out = RangeModel(self.R, self.p, None, self.prior, self.profile[rows])  # type: ignore[arg-type]
+        out._rays_of = (self.rays, rows)  # the fast path reads the kernel's arrays, the rays only when asked
+        out._kernel = self._kernel.subset(rows)
         return out
 
     @property
@@ -255,6 +292,22 @@ class RangeModel:
         """``(9, K)`` :meth:`jacobian` transposed (the fast path builds it so)."""
         kernel = self.kernel
         return kernel.jacobian_t(x) if kernel is not None else self.jacobian(x).T
+
+    def normal(self, x: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(profiles (m,), J_k^T J_k (m, 9, 9), J_k^T f_k (m, 9))`` of each profile with returns (:meth:`jacobian`).
+
+        ``f`` ``(K,)`` weights the returns (the solver's residuals). The fast path of a sphere never forms
+        the rows (:meth:`~bushing_pin.calibration.hand_eye.kernel.SphereKernel.normal`).
+        """
+        kernel = self.kernel
+        if kernel is not None:
+            return kernel.normal(x, f)
+        J = self.jacobian(x)
+        profiles = np.unique(self.profile)
+        rows = [self.profile == k for k in profiles]
+        H = np.array([J[s].T @ J[s] for s in rows]).reshape(len(profiles), 9, 9)
+        g = np.array([J[s].T @ f[s] for s in rows]).reshape(len(profiles), 9)
+        return profiles, H, g
 
     def local(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """A sphere's ``(t, tE, v, n_s)`` at ``x`` in each profile's scanner frame (before ``psi``).

@@ -91,11 +91,21 @@ def hand_eye_identifiability(
     ``fixed``: ``(6,)`` True for parameters that are not estimated (their ``std`` is reported as ``inf`` and
     they count as undetermined).
     """
+    return identifiability_from_information(J.T @ J, prior_covariance, expected, fixed)
+
+
+def identifiability_from_information(
+    info: np.ndarray,
+    prior_covariance: np.ndarray,
+    expected: tuple[float, float] = EXPECTED_MOUNT_ERROR,
+    fixed: np.ndarray | None = None,
+) -> HandEyeIdentifiability:
+    """:func:`hand_eye_identifiability` from the information ``J^T J`` ``(9, 9)`` of the whitened range rows."""
     fixed = np.zeros(6, dtype=bool) if fixed is None else np.asarray(fixed, dtype=bool)
     scale = np.array([expected[0]] * 3 + [expected[1]] * 3)
     keep = np.concatenate([~fixed, np.ones(3, dtype=bool)])
     free = np.flatnonzero(~fixed)
-    N = marginal_information((J.T @ J)[np.ix_(keep, keep)], prior_covariance) * np.outer(scale[free], scale[free])
+    N = marginal_information(info[np.ix_(keep, keep)], prior_covariance) * np.outer(scale[free], scale[free])
     ev, V = np.linalg.eigh(N)  # ascending
     s = np.sqrt(np.maximum(ev[::-1], 0.0))
     Vt = V[:, ::-1].T
@@ -129,17 +139,30 @@ def determined(
     Raises:
         DegenerateInput: no parameter is determined.
     """
+    return determined_from_information(J.T @ J, prior_covariance, expected)
+
+
+def determined_from_information(
+    info: np.ndarray,
+    prior_covariance: np.ndarray,
+    expected: tuple[float, float] = EXPECTED_MOUNT_ERROR,
+) -> tuple[np.ndarray, HandEyeIdentifiability]:
+    """:func:`determined` from the information ``J^T J`` ``(9, 9)`` of the whitened range rows.
+
+    Raises:
+        DegenerateInput: no parameter is determined.
+    """
     scale = np.array([expected[0]] * 3 + [expected[1]] * 3)
     fixed = np.zeros(6, dtype=bool)
     while True:
-        ident = hand_eye_identifiability(J, prior_covariance, expected, fixed)
+        ident = identifiability_from_information(info, prior_covariance, expected, fixed)
         free = np.flatnonzero(~fixed)
         if ident.rank == 6 and not ident.undetermined[free].any():
             return fixed, ident
         if len(free) <= 1:
             raise DegenerateInput(f"the artefact scans determine none of the scanner's placement ({ident.summary()})")
         keep = np.concatenate([~fixed, np.ones(3, dtype=bool)])
-        N = marginal_information((J.T @ J)[np.ix_(keep, keep)], prior_covariance) * np.outer(scale[free], scale[free])
+        N = marginal_information(info[np.ix_(keep, keep)], prior_covariance) * np.outer(scale[free], scale[free])
         ev, V = np.linalg.eigh(N)
         weakest = V[:, 0] if ev[0] <= NULL_RTOL * ev[-1] else np.sqrt(np.diag(np.linalg.pinv(N)))
         fixed[free[argbest(np.abs(weakest))]] = True

@@ -23,6 +23,7 @@ covariance, with the calibrated URDF: ``calibrate scanner fit --origin-prior``).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
@@ -68,9 +69,14 @@ class OriginPrior:
         """RMS standard error of the origin (m): ``sqrt(tr C)``."""
         return float(np.sqrt(np.trace(self.covariance)))
 
+    @functools.cached_property
+    def whitening(self) -> np.ndarray:
+        """``(3, 3)`` ``L^-1`` of ``C_o = L L^T`` (1/m)."""
+        return np.linalg.inv(np.linalg.cholesky(self.covariance))
+
     def rows(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(whitened residual (3,), its Jacobian (3, len(x)))`` at ``x = [psi; ...]`` (module docstring)."""
-        L = np.linalg.inv(np.linalg.cholesky(self.covariance))
+        L = self.whitening
         E = np.array(pin.exp6(pin.Motion(x[:6])).homogeneous)
         J = np.zeros((3, len(x)))
         # exp6(psi + d) = exp6(psi) exp6(Jexp6 d): the translation moves by R(psi) (Jexp6 d)[:3]

@@ -1,9 +1,11 @@
 """The hand-eye's Levenberg-Marquardt (:func:`solve_ranges`) on the range residuals and the prior rows.
 
-Two arithmetics of the same iteration: the reference one stacks the ``(n, 9)`` Jacobian; the fast one
-(default, :mod:`bushing_pin.fastpath`) builds it transposed, ``(9, n)``, in one preallocated array, forms
-the normal equations from its rows and evaluates the scanner origin's prior rows once per ``x``. Same steps,
-same stopping rule; the iterates agree to rounding.
+Two arithmetics of the same iteration: the reference one stacks the ``(n, 9)`` Jacobian and forms
+``J^T J``; the fast one (default, :mod:`bushing_pin.fastpath`) forms the normal equations of the range rows
+per profile without the rows (:meth:`~bushing_pin.calibration.hand_eye.kernel.SphereKernel.normal`), adds
+the prior rows' and evaluates the scanner origin's prior rows once per ``x``. Same steps, same stopping rule;
+the iterates agree to rounding (the normal matrices to ~1e-14 relative). What the fit reports (covariance,
+identifiability, leave-one-out) is computed from the :class:`NormalEquations` at the solution.
 """
 
 from __future__ import annotations
@@ -33,6 +35,29 @@ class Solution:
     message: str
 
 
+@dataclass(frozen=True)
+class NormalEquations:
+    """The normal equations of the whitened rows at a solution (ranges, the artefact's prior, the extra rows).
+
+    Attributes:
+        information: ``(9, 9)`` ``J^T J`` of every row.
+        gradient: ``(9,)`` ``J^T f`` of every row (``f`` the whitened residuals).
+        ranges: ``(9, 9)`` ``J^T J`` of the range rows alone.
+        extra: ``(9, 9)`` ``J^T J`` of the extra rows (zero without them).
+        profiles: ``(m,)`` the profiles with returns.
+        profile_information: ``(m, 9, 9)`` ``J_k^T J_k`` of each one's range rows.
+        profile_gradient: ``(m, 9)`` ``J_k^T f_k`` of each one's range rows.
+    """
+
+    information: np.ndarray
+    gradient: np.ndarray
+    ranges: np.ndarray
+    extra: np.ndarray
+    profiles: np.ndarray
+    profile_information: np.ndarray
+    profile_gradient: np.ndarray
+
+
 def solve_ranges(
     ranges: RangeModel,
     measured: np.ndarray,
@@ -41,7 +66,7 @@ def solve_ranges(
     free: np.ndarray,
     options,
     extra: Extra | None = None,
-) -> tuple[Solution, np.ndarray, np.ndarray]:
+) -> tuple[Solution, np.ndarray, NormalEquations]:
     """Levenberg-Marquardt over ``x[free]`` on the whitened range residuals and the prior rows.
 
     Marquardt's scaling (the normal matrix's diagonal), the damping divided by 3 after a step that lowers
@@ -54,17 +79,15 @@ def solve_ranges(
     (:class:`~bushing_pin.calibration.hand_eye.joints.HandEyeOptions`);
     ``extra(x)`` gives more whitened prior rows and their Jacobian (the scanner origin's prior).
 
-    Returns ``(solution, x, J)``: the full ``(9,)`` solution and the ``(n + 3 [+ extra], 9)`` Jacobian there.
+    Returns ``(solution, x, normal)``: the full ``(9,)`` solution and the normal equations there.
     """
     Linv = np.linalg.inv(np.linalg.cholesky(prior.covariance))
     sigma = options.sigma
     Jp = np.zeros((3, 9))
     Jp[:, 6:] = Linv
     scale = np.concatenate([[1e-3] * 3, [1e-3] * 3, np.sqrt(np.diag(prior.covariance))])
-    if fastpath.fast():
-        residual, jacobian = _fast_rows(ranges, measured, Linv, Jp, sigma, extra)
-    else:
-        residual, jacobian = _reference_rows(ranges, measured, Linv, Jp, sigma, extra)
+    rows = _fast_rows if fastpath.fast() else _reference_rows
+    residual, normal, at_solution = rows(ranges, measured, Linv, Jp, sigma, extra)
     every = bool(np.all(free))
 
     x = x0.copy()
@@ -72,11 +95,10 @@ def solve_ranges(
     cost = float(r @ r)
     nfev, lam = 1, 1e-3
     message, converged = f"no convergence within {options.max_nfev} evaluations", False
-    JT = jacobian(x)
+    A9, g9 = normal(x, r)
     while nfev < options.max_nfev:
-        Jf = JT if every else JT[free]
-        A, g = Jf @ Jf.T, Jf @ r
-        d = np.maximum(np.diag(A), 1e-300)
+        A, g = (A9, g9) if every else (A9[np.ix_(free, free)], g9[free])
+        d = np.maximum(A.diagonal(), 1e-300)
         if np.max(np.abs(g) / np.sqrt(d * max(cost, 1e-300))) <= options.tol:
             message, converged = "relative gradient below tol", True
             break
@@ -96,15 +118,19 @@ def solve_ranges(
         flat = cost - cost2 <= options.tol * cost
         x, r, cost = trial, r2, cost2
         lam = max(lam / 3.0, 1e-12)
-        JT = jacobian(x)
+        A9, g9 = normal(x, r)
         if small or (flat and lam <= 1e-3):
             message, converged = "step and cost change below tol", True
             break
-    return Solution(r, nfev, converged, message), x, JT.T
+    return Solution(r, nfev, converged, message), x, at_solution(x, r, A9, g9)
 
 
 def _reference_rows(ranges: RangeModel, measured, Linv, Jp, sigma, extra):
-    """``(residual(x), transposed Jacobian(x))`` as first written: stacked ``(n, 9)``, the prior rows per call."""
+    """``(residual(x), normal(x, r), at_solution)`` as first written: the ``(n, 9)`` Jacobian stacked.
+
+    ``J^T J`` and ``J^T r`` from the stacked rows; the prior rows evaluated per call.
+    """
+    n = len(measured)
 
     def residual(x: np.ndarray) -> np.ndarray:
         more = [] if extra is None else [extra(x)[0]]
@@ -114,30 +140,81 @@ def _reference_rows(ranges: RangeModel, measured, Linv, Jp, sigma, extra):
         more = [] if extra is None else [extra(x)[1]]
         return np.vstack([-ranges.jacobian(x) / sigma, Jp, *more]).T
 
-    return residual, jacobian
+    def normal(x: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        JT = jacobian(x)
+        return JT @ JT.T, JT @ r
+
+    def at_solution(x: np.ndarray, r: np.ndarray, A: np.ndarray, g: np.ndarray) -> NormalEquations:
+        J = jacobian(x).T
+        Jr, Je = J[:n], J[n + 3 :]
+        profile = ranges.profile
+        profiles = np.unique(profile)
+        Hk = np.array([Jk.T @ Jk for Jk in (Jr[profile == k] for k in profiles)]).reshape(len(profiles), 9, 9)
+        gk = np.array([Jr[profile == k].T @ r[:n][profile == k] for k in profiles]).reshape(len(profiles), 9)
+        return NormalEquations(
+            information=J.T @ J,
+            gradient=J.T @ r,
+            ranges=Jr.T @ Jr,
+            extra=Je.T @ Je,
+            profiles=profiles,
+            profile_information=Hk,
+            profile_gradient=gk,
+        )
+
+    return residual, normal, at_solution
 
 
 def _fast_rows(ranges: RangeModel, measured, Linv, Jp, sigma, extra):
-    """``(residual(x), transposed Jacobian(x))`` in one ``(9, n)`` array, the prior rows evaluated once per ``x``."""
+    """``(residual(x), normal(x, r), at_solution)`` from the ranges' normal equations, never the ``(n, 9)`` rows.
+
+    The range rows' ``J^T J`` and ``J^T r`` come from :meth:`RangeModel.normal` (per profile, summed), the
+    prior rows' are added; the scanner origin's prior rows are evaluated once per ``x``.
+    """
     n = len(measured)
     memo: list = [None, None]
+    P = Jp.T @ Jp
+    kernel = ranges.kernel
+    predicted = ranges.ranges if kernel is None else kernel.ranges
+    ne = 0 if extra is None else len(extra(np.zeros(9))[0])
 
     def more(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if extra is None:
             return np.zeros(0), np.zeros((0, 9))
-        if memo[0] is None or not np.array_equal(memo[0], x):
-            memo[0], memo[1] = x.copy(), extra(x)
+        key = x.tobytes()
+        if memo[0] != key:
+            memo[0], memo[1] = key, extra(x)
         return memo[1]
 
     def residual(x: np.ndarray) -> np.ndarray:
-        return np.concatenate([(measured - ranges.ranges(x)) / sigma, Linv @ x[6:], more(x)[0]])
+        r = np.empty(n + 3 + ne)
+        np.subtract(measured, predicted(x), out=r[:n])
+        r[:n] /= sigma
+        r[n : n + 3] = Linv @ x[6:]
+        r[n + 3 :] = more(x)[0]
+        return r
 
-    def jacobian(x: np.ndarray) -> np.ndarray:
+    def pieces(x: np.ndarray, r: np.ndarray) -> tuple:
+        profiles, H, h = ranges.normal(x, r[:n])
+        Hr = H.sum(axis=0) / sigma**2
         Je = more(x)[1]
-        JT = np.empty((9, n + 3 + len(Je)))
-        np.divide(ranges.jacobian_t(x), -sigma, out=JT[:, :n])
-        JT[:, n : n + 3] = Jp.T
-        JT[:, n + 3 :] = Je.T
-        return JT
+        He = Je.T @ Je
+        A = Hr + P + He
+        g = h.sum(axis=0) / -sigma + Jp.T @ r[n : n + 3] + Je.T @ r[n + 3 :]
+        return A, g, Hr, He, profiles, H, h
 
-    return residual, jacobian
+    def normal(x: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return pieces(x, r)[:2]
+
+    def at_solution(x: np.ndarray, r: np.ndarray, A: np.ndarray, g: np.ndarray) -> NormalEquations:
+        A, g, Hr, He, profiles, H, h = pieces(x, r)
+        return NormalEquations(
+            information=A,
+            gradient=g,
+            ranges=Hr,
+            extra=He,
+            profiles=profiles,
+            profile_information=H / sigma**2,
+            profile_gradient=h / -sigma,
+        )
+
+    return residual, normal, at_solution

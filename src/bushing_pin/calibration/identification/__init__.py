@@ -43,14 +43,16 @@ from bushing_pin.calibration.identification.selection import (
     select_model,
 )
 from bushing_pin.calibration.identification.selection_text import pose_study_text
-from bushing_pin.calibration.identification.session_checks import single_frame_check
+from bushing_pin.calibration.identification.session_checks import shared_marker_check, single_frame_check
+from bushing_pin.calibration.identification.session_summary import session_report
 from bushing_pin.calibration.identification.sessions import (
     SessionFrames,
     Sessions,
     base_vector,
+    in_first_frame,
     refine_sessions,
     register_sessions,
-    session_report,
+    settle_in_first_frame,
     to_first_frame,
 )
 from bushing_pin.calibration.identification.simulate import (
@@ -111,6 +113,7 @@ __all__ = [
     "held_out_errors",
     "identifiability",
     "identify",
+    "in_first_frame",
     "kabsch",
     "leave_out_undetermined",
     "left_out_warning",
@@ -132,6 +135,8 @@ __all__ = [
     "select_model",
     "select_poses",
     "session_report",
+    "settle_in_first_frame",
+    "shared_marker_check",
     "simulate_campaign",
     "single_frame_check",
     "study_poses",

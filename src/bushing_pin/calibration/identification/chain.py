@@ -34,6 +34,8 @@ from typing import Literal, overload
 import numpy as np
 import pinocchio as pin
 
+from bushing_pin import fastpath
+from bushing_pin.calibration.identification.chain_kernel import chain_markers
 from bushing_pin.calibration.identification.markers import Marker, as_markers
 from bushing_pin.calibration.identification.params import ParameterLayout, check_measurement
 from bushing_pin.errors import InvalidParameter, UnknownName
@@ -302,6 +304,10 @@ class Chain:
 
         Returns:
             A :class:`Prediction` (points/frame origins in m, rotations; Jacobians per unit parameter).
+
+        The fast path (:func:`~bushing_pin.calibration.identification.chain_kernel.chain_markers`) keeps
+        rotations and origins and never forms the twists' adjoints; inside :func:`bushing_pin.fastpath.reference`
+        the homogeneous matrices below run instead (the same values to rounding).
         """
         x = layout.check(x)
         if layout.markers != self.marker_names or layout.n_joints != self.n:
@@ -310,8 +316,13 @@ class Chain:
                 f"({self.marker_names}, {self.n} joints)"
             )
         Q = self.check_q(Q)
-        N, n, M = Q.shape[0], self.n, len(self.markers)
         theta = self.joint_values(Q) + x[layout.offset_slice]
+        if fastpath.fast():
+            R, p, J_point, J_rot = chain_markers(self, x, theta, layout, jacobian)
+            if J_point is None or J_rot is None:
+                return Prediction(R=R, p=p, J_point=None, J_rot=None)
+            return JacobianPrediction(R=R, p=p, J_point=J_point, J_rot=J_rot)
+        N, n, M = Q.shape[0], self.n, len(self.markers)
         d_base = x[layout.base_slice]
         B = self.base_nominal @ se3_exp(d_base)
         F = np.empty((n, N, 4, 4))  # joint frames before their motion, in W

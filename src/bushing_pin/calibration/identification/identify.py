@@ -17,9 +17,10 @@ and recomputed at the estimate; when it is larger there (a nominal marker on a
 joint axis that the data move off it) the fit is repeated from the estimate
 with the larger set.
 
-Solver: :func:`scipy.optimize.least_squares` with the analytic Jacobian
-(Levenberg-Marquardt for the plain loss, trust-region reflective for a robust
-loss on the whitened residuals, e.g. ``huber`` with ``f_scale = 3`` sigma).
+Solver (:mod:`~bushing_pin.calibration.identification.solver`): Levenberg-Marquardt with the analytic
+Jacobian for the plain loss (in normal-equation form, MINPACK's when it does not converge or inside
+:func:`bushing_pin.fastpath.reference`), :func:`scipy.optimize.least_squares`' trust-region reflective for a
+robust loss on the whitened residuals (e.g. ``huber`` with ``f_scale = 3`` sigma).
 For position and pose data an initial base frame comes from a rigid (Kabsch)
 registration of the nominal predictions to the measurements, so a measurement
 frame far from the nominal one is fine.
@@ -34,8 +35,8 @@ from dataclasses import replace
 
 import numpy as np
 import pinocchio as pin
-from scipy.optimize import least_squares
 
+from bushing_pin import fastpath
 from bushing_pin.blas import single_blas_thread
 from bushing_pin.calibration.identification.campaign import Campaign
 from bushing_pin.calibration.identification.chain import Chain, se3_exp
@@ -43,6 +44,7 @@ from bushing_pin.calibration.identification.params import ParameterLayout
 from bushing_pin.calibration.identification.regressor import identifiability, regressor_rank
 from bushing_pin.calibration.identification.residuals import Noise, marker_rows, residuals, rows_per_measurement
 from bushing_pin.calibration.identification.result import LOSSES, CalibrationResult, Convergence, FitOptions
+from bushing_pin.calibration.identification.solver import Evaluations, solve_subset
 from bushing_pin.decisions import argbest
 from bushing_pin.errors import ConvergenceError, DegenerateInput
 
@@ -79,6 +81,8 @@ def _initial(
         raise DegenerateInput(f"registration needs >= 3 configurations, got {campaign.n_configurations}")
     c, mk = campaign.config, marker_rows(chain, campaign)
     assert c is not None and campaign.points is not None  # position or pose data
+    if fastpath.fast():
+        return _registered(chain, layout, campaign, x0, c, mk, "tool" in groups)
     B0 = chain.base_nominal
     for _ in range(3 if "tool" in groups else 1):
         pred = chain.predict(x0, campaign.Q, layout, jacobian=False)
@@ -102,6 +106,50 @@ def _initial(
             x0[sl.start : sl.start + 3] += d
             step = max(step, float(np.abs(d).max()))
         if step < 1e-4:  # the markers barely moved: the registration is as good as it gets
+            break
+    return x0
+
+
+def _registered(
+    chain: Chain,
+    layout: ParameterLayout,
+    campaign: Campaign,
+    x0: np.ndarray,
+    c: np.ndarray,
+    mk: np.ndarray,
+    markers: bool,
+) -> np.ndarray:
+    """:func:`_initial`'s alternations with one prediction each (the same estimates, to rounding).
+
+    The registration ``T`` moves every predicted frame rigidly, so the prediction after it is ``T`` applied
+    to the one before (not a second forward kinematics); a marker's least squares ``min |R d - b|^2`` over
+    its observations, ``R`` rotations, is the mean of ``R^T b``.
+    """
+    B0 = chain.base_nominal
+    B0_inv = np.linalg.inv(B0)
+    points = campaign.points
+    assert points is not None
+    counts = np.bincount(mk, minlength=layout.n_markers).astype(float)
+    for _ in range(3 if markers else 1):
+        pred = chain.predict(x0, campaign.Q, layout, jacobian=False)
+        p = pred.p[c, mk]
+        T = kabsch(p, points)
+        B = T @ B0 @ se3_exp(x0[layout.base_slice])
+        x0[layout.base_slice] = np.array(pin.log6(pin.SE3(B0_inv @ B)).vector)
+        if not markers:
+            break
+        R = T[:3, :3] @ pred.R[c, mk]  # (K, 3, 3) and (K, 3): after the registration
+        p = p @ T[:3, :3].T + T[:3, 3]
+        if layout.tool_size == 3:
+            R = R @ chain.marker_nominal[mk][:, :3, :3].transpose(0, 2, 1)
+        rtb = np.einsum("kji,kj->ki", R, points - p)
+        d = np.zeros((layout.n_markers, 3))
+        np.add.at(d, mk, rtb)
+        d /= counts[:, None]
+        for m in range(layout.n_markers):
+            sl = layout.marker_slice(m)
+            x0[sl.start : sl.start + 3] += d[m]
+        if float(np.abs(d).max()) < 1e-4:  # the markers barely moved: the registration is as good as it gets
             break
     return x0
 
@@ -162,7 +210,8 @@ def _identify(
         x0 = _initial(chain, layout, campaign, options.register_base, options.groups)
     else:
         x0 = layout.check(np.array(start, dtype=float))
-    r0, J0 = residuals(chain, layout, x0, campaign, noise)
+    evaluate = Evaluations(chain, layout, campaign, noise)
+    r0, J0 = evaluate(x0)
     cand = options.candidates(layout)
     J_rich, rich_rank = _structural(chain, layout, noise, cand)
     ident = identifiability(J0, layout, candidates=cand, J_structural=J_rich)
@@ -182,12 +231,12 @@ def _identify(
     else:
         ident, est, undetermined = _determined_base(J0, cand, layout, options, J_rich, ident)
         prior_w = None
-    x, res = _solve(chain, layout, campaign, noise, options, x0, est, prior_w)
+    x, res = solve_subset(evaluate, options, x0, est, prior_w)
     settled = ident.rank == rich_rank == ident.theoretical and not undetermined  # nothing to revisit at x
     if options.prior_scale is None and options.refine_at_estimate and not settled:
         # what the data determine, judged again at the estimate: refit while the count changes
         for _ in range(3):
-            J_x = residuals(chain, layout, x, campaign, noise)[1]
+            J_x = evaluate(x)[1]
             at_x, est_x, undetermined_x = _determined_base(J_x, cand, layout, options, J_rich)
             if est_x.size == est.size:
                 break
@@ -195,7 +244,7 @@ def _identify(
             # would stay in the written URDF, hidden, and other parameters would compensate it)
             x_start = x0.copy()
             x_start[est_x] = x[est_x]
-            x_new, res_new = _solve(chain, layout, campaign, noise, options, x_start, est_x, None)
+            x_new, res_new = solve_subset(evaluate, options, x_start, est_x, None)
             if res_new.status <= 0 < res.status:
                 break
             ident, est, x, res, undetermined = at_x, est_x, x_new, res_new, undetermined_x
@@ -213,7 +262,7 @@ def _identify(
     )
     if not conv.success and options.raise_on_failure:
         raise ConvergenceError(f"calibration did not converge after {res.nfev} evaluations: {res.message}")
-    r, J = residuals(chain, layout, x, campaign, noise)
+    r, J = evaluate(x)
     rows = rows_per_measurement(campaign.measurement)
     per = np.abs(r).reshape(-1, rows).max(axis=1)
     outliers = tuple(int(k) for k in np.flatnonzero(per > options.outlier_threshold))
@@ -291,37 +340,8 @@ def _solve(
     est: np.ndarray,
     prior_w: np.ndarray | None,
 ):
-    """Least squares over the parameters ``est`` from ``x_start`` (prior rows ``prior_w * x`` when given)."""
-
-    def full(xb: np.ndarray) -> np.ndarray:
-        x = x_start.copy()
-        x[est] = xb
-        return x
-
-    def fun(xb: np.ndarray) -> np.ndarray:
-        r = residuals(chain, layout, full(xb), campaign, noise, jacobian=False)[0]
-        return r if prior_w is None else np.concatenate([r, prior_w * xb])
-
-    def jac(xb: np.ndarray) -> np.ndarray:
-        J = residuals(chain, layout, full(xb), campaign, noise)[1][:, est]
-        return J if prior_w is None else np.concatenate([J, np.diag(prior_w)])
-
-    res = least_squares(
-        fun,
-        x_start[est],
-        jac=jac,
-        method="lm" if options.loss == "linear" else "trf",
-        loss=options.loss,
-        f_scale=options.f_scale,
-        x_scale="jac",
-        ftol=options.tol,
-        xtol=options.tol,
-        gtol=options.tol,
-        max_nfev=options.max_nfev,
-    )
-    if prior_w is not None:  # report the data part only
-        res.fun = res.fun[: -est.size]
-    return full(res.x), res
+    """:func:`~bushing_pin.calibration.identification.solver.solve_subset` on a campaign's own evaluations."""
+    return solve_subset(Evaluations(chain, layout, campaign, noise), options, x_start, est, prior_w)
 
 
 #: ``{chain: {(layout, noise): (J_rich, {candidates: rank})}}``: what a chain's identifications share.

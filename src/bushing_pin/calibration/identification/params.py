@@ -21,6 +21,7 @@ the measured markers).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Literal
 
@@ -124,14 +125,7 @@ class ParameterLayout:
     @property
     def names(self) -> tuple[str, ...]:
         """Parameter names with units, in vector order."""
-        out = []
-        for name in self.joint_names:
-            out += [f"{name}.placement.{c}_{'m' if c[0] == 't' else 'rad'}" for c in _SE3]
-        out += [f"{name}.offset_{'rad' if rev else 'm'}" for name, rev in zip(self.joint_names, self.revolute)]
-        out += [f"base.{c}_{'m' if c[0] == 't' else 'rad'}" for c in _SE3]
-        for marker in self.markers:
-            out += [f"tool.{marker}.{c}_{'m' if c[0] == 't' else 'rad'}" for c in _SE3[: self.tool_size]]
-        return tuple(out)
+        return _names(self)
 
     @property
     def units(self) -> tuple[str, ...]:
@@ -141,15 +135,12 @@ class ParameterLayout:
     @property
     def groups(self) -> tuple[str, ...]:
         """Group of every parameter: ``placement``, ``offset``, ``base`` or ``tool``."""
-        n = self.n_joints
-        return ("placement",) * (6 * n) + ("offset",) * n + ("base",) * 6 + ("tool",) * (self.size - 7 * n - 6)
+        return _groups(self)
 
     @property
     def owners(self) -> tuple[str, ...]:
         """What every parameter belongs to: its joint, ``"base"`` or its marker."""
-        out = [j for j in self.joint_names for _ in range(6)] + list(self.joint_names) + ["base"] * 6
-        out += [m for m in self.markers for _ in range(self.tool_size)]
-        return tuple(out)
+        return _owners(self)
 
     @property
     def is_angle(self) -> np.ndarray:
@@ -192,3 +183,29 @@ class ParameterLayout:
     def to_dict(self, x: np.ndarray) -> dict[str, float]:
         """``{name: value}`` of a parameter vector (SI units)."""
         return dict(zip(self.names, self.check(x).tolist()))
+
+
+# The name tuples of a layout, built once per distinct layout (an identification reads them thousands of times).
+@functools.lru_cache(maxsize=64)
+def _names(layout: ParameterLayout) -> tuple[str, ...]:
+    out = []
+    for name in layout.joint_names:
+        out += [f"{name}.placement.{c}_{'m' if c[0] == 't' else 'rad'}" for c in _SE3]
+    out += [f"{name}.offset_{'rad' if rev else 'm'}" for name, rev in zip(layout.joint_names, layout.revolute)]
+    out += [f"base.{c}_{'m' if c[0] == 't' else 'rad'}" for c in _SE3]
+    for marker in layout.markers:
+        out += [f"tool.{marker}.{c}_{'m' if c[0] == 't' else 'rad'}" for c in _SE3[: layout.tool_size]]
+    return tuple(out)
+
+
+@functools.lru_cache(maxsize=64)
+def _groups(layout: ParameterLayout) -> tuple[str, ...]:
+    n = layout.n_joints
+    return ("placement",) * (6 * n) + ("offset",) * n + ("base",) * 6 + ("tool",) * (layout.size - 7 * n - 6)
+
+
+@functools.lru_cache(maxsize=64)
+def _owners(layout: ParameterLayout) -> tuple[str, ...]:
+    out = [j for j in layout.joint_names for _ in range(6)] + list(layout.joint_names) + ["base"] * 6
+    out += [m for m in layout.markers for _ in range(layout.tool_size)]
+    return tuple(out)

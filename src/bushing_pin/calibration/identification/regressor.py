@@ -35,6 +35,7 @@ dependencies say which parameters are lost.
 
 from __future__ import annotations
 
+import functools
 import weakref
 from dataclasses import dataclass
 
@@ -142,7 +143,7 @@ def _reason(layout: ParameterLayout, combo: dict[str, float]) -> str:
         return "no effect"
     top = max(abs(v) for v in combo.values())
     major = [n for n, v in combo.items() if abs(v) >= 0.5 * top]
-    index = {n: i for i, n in enumerate(layout.names)}
+    index = _name_index(layout)
     groups, owners = layout.groups, layout.owners
     g = groups[index[major[0]]]
     same = list(dict.fromkeys(owners[index[n]] for n in major if groups[index[n]] == g))
@@ -154,6 +155,12 @@ def _reason(layout: ParameterLayout, combo: dict[str, float]) -> str:
         kind = "frame" if layout.tool_size == 6 else "point"
         return f"absorbed by the tool {kind}" + (" of " + ", ".join(same) if layout.n_markers > 1 else "")
     return "absorbed by the placement of " + ", ".join(sorted(same))
+
+
+@functools.lru_cache(maxsize=64)
+def _name_index(layout: ParameterLayout) -> dict[str, int]:
+    """``{parameter name: its index}`` of a layout (built once per layout; read-only)."""
+    return {n: i for i, n in enumerate(layout.names)}
 
 
 #: ``{id(J): (weak reference to J, R)}``: the R factor of a read-only structural regressor, per array.
@@ -198,15 +205,23 @@ def identifiability(
     scale = norms.max() if norms.size and norms.max() > 0 else 1.0
     cb = column_basis(J, rank_tol=RANK_TOL, zero_tol=ZERO_TOL, candidates=cand, groups=layout.groups, priority=PRIORITY)
     rank, base, s = cb.rank, cb.base, cb.singular_values
-    dep_idx = [i for i in range(layout.size) if i not in set(base.tolist())]
+    in_base = np.zeros(layout.size, dtype=bool)
+    in_base[base] = True
+    dep_idx = np.flatnonzero(~in_base)
     betas = cb.combinations[:, dep_idx]
-    Ps = None
-    if J_structural is not None:
+    allowed = np.zeros(layout.size, dtype=bool)
+    allowed[cand] = True
+    unexcited = np.zeros(dep_idx.size, dtype=bool)
+    if J_structural is not None and dep_idx.size:
+        # a column the base spans here but not at the rich poses: its residual off the base's span there
         Rs = _structural_r(J_structural)
         Ps, _ = np.linalg.qr(Rs[:, base])
+        V = Rs[:, dep_idx]
+        off = np.linalg.norm(V - Ps @ (Ps.T @ V), axis=0)
+        unexcited = off > 1e-6 * np.maximum(np.linalg.norm(V, axis=0), 1e-300)
     deps = []
-    for col, i in enumerate(dep_idx):
-        if i not in cand:
+    for col, i in enumerate(dep_idx.tolist()):
+        if not allowed[i]:
             deps.append(Dependency(names[i], "held fixed", {}))
             continue
         if norms[i] <= ZERO_TOL * scale:
@@ -215,11 +230,7 @@ def identifiability(
         beta = betas[:, col]
         order = np.argsort(-np.abs(beta))
         combo = {names[base[k]]: float(beta[k]) for k in order if abs(beta[k]) > 1e-6}
-        reason = _reason(layout, combo)
-        if Ps is not None:
-            v = Rs[:, i]
-            if np.linalg.norm(v - Ps @ (Ps.T @ v)) > 1e-6 * max(float(np.linalg.norm(v)), 1e-300):
-                reason = "not excited by these poses"
+        reason = "not excited by these poses" if unexcited[col] else _reason(layout, combo)
         deps.append(Dependency(names[i], reason, combo))
     return Identifiability(
         measurement=layout.measurement,

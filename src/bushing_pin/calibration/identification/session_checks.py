@@ -9,17 +9,28 @@ measured one after the other). A campaign of one frame gains little from the spl
 errors do not depend on where it is cut: 1.01-1.04 on twelve simulated robots); a moved tracker is
 explained by it (about 40 for the move of the issue: 426 mm against 11 mm). Every split is evaluated at once from
 prefix sums: O(K) for K observations.
+
+A campaign with a ``session`` column fitted with the markers shared by every session
+(``--session-frames base``) has its own check (:func:`shared_marker_check`): every session's base and marker
+parameters are re-fitted on its own observations with the joints held at the estimate, and the drop of its
+chi-square is an F statistic against the residual variance of those refits (``F(T, dof)``, ``T`` the marker
+parameters, false alarm 1e-6 over all sessions). A probe whose mounting moved by 1 mm between sessions
+(0.05 mm noise) gives F in the thousands; one mounting gives F about 1.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.optimize import least_squares
+from scipy.stats import f as f_dist
 
 from bushing_pin import verdict
 from bushing_pin.calibration.identification.campaign import Campaign
 from bushing_pin.calibration.identification.chain import Chain
 from bushing_pin.calibration.identification.fit_checks import ESTIMATOR
-from bushing_pin.calibration.identification.residuals import marker_rows
+from bushing_pin.calibration.identification.residuals import marker_rows, residuals
+from bushing_pin.calibration.identification.result import CalibrationResult
+from bushing_pin.calibration.identification.sessions import SessionFrames, Sessions, session_x
 
 #: Largest ratio of the whole campaign's frames-only RMS to the best two-block split's before the campaign is
 #: taken for two tracker sessions (one frame: 1.01-1.04 on simulated robots; the issue's move: about 40).
@@ -35,8 +46,16 @@ verdict.document(
             f"nominal frames-only RMS of the whole campaign / of its best two-block split <= {MAX_SPLIT_GAIN:g}",
             "the campaign holds two tracker sessions (the tracker moved): add a session column",
         ),
+        (
+            ESTIMATOR,
+            "one marker offset for all sessions (--session-frames base)",
+            "F statistic of the best session's own marker refit <= its 1e-6 quantile",
+            "the probe's mounting moved between sessions: --session-frames base+markers",
+        ),
     ]
 )
+#: Name of the check of :func:`shared_marker_check`.
+SHARED_MARKER_CHECK = "one marker offset for all sessions (--session-frames base)"
 
 
 def _sums(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -108,3 +127,73 @@ def single_frame_check(chain: Chain, campaign: Campaign, lines: tuple[int, ...] 
         f"the tracker (or the probe) moved: add a 'session' column naming every row's session"
     )
     return verdict.Check(name, gain, MAX_SPLIT_GAIN, bool(np.isfinite(gain) and gain <= MAX_SPLIT_GAIN), why)
+
+
+def _refit(
+    chain: Chain, result: CalibrationResult, x: np.ndarray, part: Campaign, cols: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(weighted residuals, x)`` of ``part`` with the columns ``cols`` of ``x`` re-fitted (the joints held)."""
+    layout, noise = result.layout, result.noise
+
+    def full(v: np.ndarray) -> np.ndarray:
+        out = x.copy()
+        out[cols] = v
+        return out
+
+    def fun(v: np.ndarray) -> np.ndarray:
+        return residuals(chain, layout, full(v), part, noise, jacobian=False)[0]
+
+    def jac(v: np.ndarray) -> np.ndarray:
+        return residuals(chain, layout, full(v), part, noise)[1][:, cols]
+
+    res = least_squares(
+        fun,
+        x[cols],
+        jac=jac,
+        method="lm",
+        x_scale="jac",
+        ftol=1e-10,
+        xtol=1e-10,
+        gtol=1e-10,
+    )
+    return res.fun, full(res.x)
+
+
+def shared_marker_check(
+    chain: Chain, campaign: Campaign, sessions: Sessions, result: CalibrationResult, frames: SessionFrames
+) -> verdict.Check:
+    """Does one marker offset fit every session? The F test of the module docstring.
+
+    Args:
+        chain: the nominal chain.
+        campaign: the measurements, each session in its own frame (as read; after the gross-error screen).
+        sessions: the session of every observation.
+        result: the joint fit (first session's parameters), its markers shared by every session.
+        frames: every session's base.
+    """
+    layout = result.layout
+    base = np.arange(layout.base_slice.start, layout.base_slice.stop)
+    tool = np.arange(layout.tool_slice.start, layout.tool_slice.stop)
+    cols = np.concatenate([base, tool])
+    before, after, moved, n_rows = [], [], [], 0
+    for s in range(sessions.n):
+        part = campaign.subset(sessions.rows(s))
+        x = session_x(layout, result.x, chain, frames, s)
+        r0 = residuals(chain, layout, x, part, result.noise, jacobian=False)[0]
+        r1, x1 = _refit(chain, result, x, part, cols)
+        d = (x1 - x)[tool].reshape(layout.n_markers, layout.tool_size)[:, :3]
+        before.append(float(r0 @ r0))
+        after.append(float(r1 @ r1))
+        moved.append(float(np.linalg.norm(d, axis=1).max()))
+        n_rows += r0.size
+    dof = max(n_rows - result.base_indices.size - sessions.n * cols.size, 1)
+    scale = max(sum(after) / dof, 1e-300)
+    F = np.array([max(b - a, 0.0) / tool.size / scale for b, a in zip(before, after)])
+    limit = float(f_dist.isf(verdict.FALSE_ALARM / sessions.n, tool.size, dof))
+    w = int(np.argmax(F))
+    why = (
+        f"session {sessions.labels[w]!r} fits its own marker offset {moved[w] * 1e3:.3g} mm away from the "
+        f"shared one (its chi-square {before[w]:.4g} -> {after[w]:.4g}): the probe's mounting moved between "
+        "sessions; --session-frames base+markers fits one marker offset per session"
+    )
+    return verdict.Check(SHARED_MARKER_CHECK, float(F[w]), limit, bool(F[w] <= limit), why)

@@ -1,10 +1,13 @@
-"""Tracker sessions of a campaign: one base frame per session, the joint and marker parameters shared.
+"""Tracker sessions of a campaign: one base frame per session (and, where asked, one marker offset), the joints shared.
 
 A laser tracker moved between two measuring sessions (another station in the hall, or the same one
 after a restart) measures in another frame: the robot's root in that session's frame W_s is another
 base placement ``B_s``. A campaign CSV names the session of every row in a ``session`` column (an
 integer or a text label); each session gets its own base frame, every other parameter (joint
-placements, offsets, marker points or frames) is shared.
+placements, offsets, marker points or frames) is shared. With ``markers=True``
+(``--session-frames base+markers``) every session also gets its own marker points (position data) or
+marker frames (pose data): the probe's mounting moved between sessions; the joint parameters stay
+shared and the calibrated URDF carries the first session's markers.
 
 The fit (:func:`register_sessions`, then :func:`refine_sessions` on the chosen model) is joint least
 squares over the shared parameters and the bases of sessions 2..S (session 1's base is the layout's
@@ -12,7 +15,10 @@ squares over the shared parameters and the bases of sessions 2..S (session 1's b
 :func:`~bushing_pin.commission.calibration.fit_campaign` (gross-error screen, model selection, checks,
 before/after) runs on the campaign *re-expressed in the first session's frame* with the estimated
 relative frames ``T_s = B_1 B_s^-1`` (:func:`to_first_frame`): a rigid change of frame keeps every
-residual's norm, so those checks see exactly the joint fit's residuals.
+residual's norm, so those checks see exactly the joint fit's residuals. Per-session markers are moved
+onto the first session's by the model's own prediction (:func:`in_first_frame`): a point ``y`` of session
+``s`` becomes ``T_s y + p_1(q) - p_s(q)`` and a frame ``R`` becomes ``T_s R R_s(q)^T R_1(q)`` (``p_s, R_s``:
+the marker with session ``s``'s offset, in the first frame), which keeps every residual's norm too.
 
 Everything in SI units (m, rad); frames are 4x4 homogeneous matrices (root in W_s).
 """
@@ -29,15 +35,16 @@ from scipy.optimize import least_squares
 from bushing_pin.calibration.identification.campaign import Campaign
 from bushing_pin.calibration.identification.chain import Chain, se3_exp
 from bushing_pin.calibration.identification.identify import identify
+from bushing_pin.calibration.identification.params import ParameterLayout
 from bushing_pin.calibration.identification.residuals import (
     Noise,
+    marker_rows,
     matrix_to_quat,
     quat_to_matrix,
     residuals,
     rows_per_measurement,
 )
 from bushing_pin.calibration.identification.result import CalibrationResult, Convergence, FitOptions
-from bushing_pin.calibration.identification.validate import held_out_errors
 from bushing_pin.errors import BushingPinError, DegenerateInput, InvalidParameter
 
 SESSION_COLUMN = "session"  #: the campaign CSV column naming every row's tracker session
@@ -105,10 +112,15 @@ class SessionFrames:
     Attributes:
         labels: session labels.
         bases: ``(S, 4, 4)`` the robot's root in each session's measurement frame W_s.
+        tools: ``(S, T)`` every session's marker parameters (the layout's ``tool`` group: 3 per marker for
+            points, m; 6 for frames, m and rad), or ``None``: the markers are shared by all sessions.
+        tool_se: ``(S, T)`` standard errors of ``tools[s] - tools[0]`` (zeros for the first), or ``None``.
     """
 
     labels: tuple[str, ...]
     bases: np.ndarray
+    tools: np.ndarray | None = None
+    tool_se: np.ndarray | None = None
 
     def relative(self, s: int) -> np.ndarray:
         """``T_s = B_1 B_s^-1`` (4x4): a point of session ``s``'s frame expressed in the first session's frame."""
@@ -142,38 +154,104 @@ def to_first_frame(campaign: Campaign, sessions: Sessions, frames: SessionFrames
     return replace(campaign, points=points, quats=quats)
 
 
+def session_x(layout: ParameterLayout, x: np.ndarray, chain: Chain, frames: SessionFrames, s: int) -> np.ndarray:
+    """The full parameter vector (SI) of session ``s``: ``x`` with its base and (per-session markers) its markers.
+
+    Args:
+        layout: the layout of ``x``.
+        x: the first session's parameters (the calibration).
+        chain: the nominal chain.
+        frames: every session's frames.
+        s: the session.
+    """
+    out = x.copy()
+    out[layout.base_slice] = base_vector(chain, frames.bases[s])
+    if frames.tools is not None:
+        out[layout.tool_slice] = x[layout.tool_slice] + frames.tools[s] - frames.tools[0]
+    return out
+
+
+def in_first_frame(
+    chain: Chain, layout: ParameterLayout, x: np.ndarray, campaign: Campaign, sessions: Sessions, frames: SessionFrames
+) -> Campaign:
+    """The campaign in the first session's frame and, with per-session markers, on the first session's markers.
+
+    Args:
+        chain: the nominal chain.
+        layout: the layout of ``x`` (the campaign's measurement type).
+        x: the first session's parameters (SI) the marker correction is predicted with.
+        campaign: the measurements, each session in its own frame (as read).
+        sessions: the session of every observation.
+        frames: every session's base and (optionally) marker parameters.
+
+    Returns:
+        The campaign whose residuals at ``x`` are those of every session at its own frames (module docstring).
+    """
+    first = to_first_frame(campaign, sessions, frames)
+    if frames.tools is None or sessions.n == 1:
+        return first
+    assert first.points is not None and first.config is not None
+    points = first.points.copy()
+    quats = None if first.quats is None else first.quats.copy()
+    mk = marker_rows(chain, first)
+    one = chain.predict(x, first.Q, layout, jacobian=False)
+    x1 = x.copy()
+    for s in range(1, sessions.n):
+        rows = sessions.rows(s)
+        x1[layout.tool_slice] = x[layout.tool_slice] + frames.tools[s] - frames.tools[0]
+        own = chain.predict(x1, first.Q, layout, jacobian=False)
+        c, m = first.config[rows], mk[rows]
+        points[rows] += one.p[c, m] - own.p[c, m]
+        if quats is not None:
+            R = quat_to_matrix(quats[rows]) @ np.swapaxes(own.R[c, m], 1, 2) @ one.R[c, m]
+            quats[rows] = matrix_to_quat(R)
+    return replace(first, points=points, quats=quats)
+
+
 def base_vector(chain: Chain, B: np.ndarray) -> np.ndarray:
     """The 6 base parameters (m, rad) of a root placement ``B`` (4x4): ``B = B0 exp6(d)``."""
     return np.array(pin.log6(pin.SE3(np.linalg.inv(chain.base_nominal) @ B)).vector)
 
 
 def _frames_only(chain: Chain, part: Campaign, noise: Noise, label: str) -> np.ndarray:
-    """Session ``label``'s base (4x4) fitted with the nominal joints and its own marker points."""
+    """Session ``label``'s parameters (SI) with the nominal joints: its base and its own marker points fitted."""
     options = FitOptions(groups=("base", "tool"), raise_on_failure=False, refit_inliers=False)
     try:
         fit = identify(chain, part, noise, options)
     except BushingPinError as exc:
         raise DegenerateInput(f"session {label!r}: its frame cannot be registered: {exc}") from exc
-    return chain.base_nominal @ se3_exp(fit.x[fit.layout.base_slice])
+    return fit.x
 
 
 def register_sessions(
-    chain: Chain, campaign: Campaign, sessions: Sessions, noise: Noise
+    chain: Chain, campaign: Campaign, sessions: Sessions, noise: Noise, markers: bool = False
 ) -> tuple[Campaign, SessionFrames]:
     """A first estimate of every session's frame, and the campaign in the first session's frame.
 
     Each session's frame is fitted alone with the nominal joints (frames and marker points), the joint
     errors are then fitted to all sessions at once (full model, the frames held), and the frames
     refined jointly with them (:func:`refine_sessions`): the start of the fit of the chosen model.
+
+    Args:
+        chain: the nominal chain.
+        campaign: the measurements, each session in its own frame (as read).
+        sessions: the session of every observation.
+        noise: the measurement noise.
+        markers: every session also gets its own marker parameters (``--session-frames base+markers``).
+
+    Returns:
+        The campaign in the first session's frame (:func:`in_first_frame`) and every session's frames.
     """
     check_sessions(campaign, sessions)
+    layout = chain.layout(campaign.measurement)
     parts = [campaign.subset(sessions.rows(s)) for s in range(sessions.n)]
-    bases = np.array([_frames_only(chain, p, noise, label) for p, label in zip(parts, sessions.labels)])
-    frames = SessionFrames(sessions.labels, bases)
-    first = to_first_frame(campaign, sessions, frames)
+    xs = np.array([_frames_only(chain, p, noise, label) for p, label in zip(parts, sessions.labels)])
+    bases = np.array([chain.base_nominal @ se3_exp(x[layout.base_slice]) for x in xs])
+    frames = SessionFrames(sessions.labels, bases, xs[:, layout.tool_slice] if markers else None)
+    first = in_first_frame(chain, layout, xs[0], campaign, sessions, frames)  # nominal joints, session 1's frames
     full = identify(chain, first, noise, FitOptions(raise_on_failure=False, refit_inliers=False, allow_unexcited=True))
-    _, frames = refine_sessions(chain, campaign, sessions, full, frames)
-    return to_first_frame(campaign, sessions, frames), frames
+    refined, frames = refine_sessions(chain, campaign, sessions, full, frames)
+    return in_first_frame(chain, layout, refined.x, campaign, sessions, frames), frames
 
 
 def _fitted(result: CalibrationResult, n: int, loss: str) -> np.ndarray:
@@ -192,53 +270,63 @@ def refine_sessions(
     frames: SessionFrames,
     loss: str = "linear",
 ) -> tuple[CalibrationResult, SessionFrames]:
-    """Joint least squares of ``result``'s estimated parameters and the bases of sessions 2..S.
+    """Joint least squares of ``result``'s estimated parameters and the frames of sessions 2..S.
 
     Args:
         chain: the nominal chain.
         campaign: the measurements, each session in its own frame (as read).
         sessions: the session of every observation.
         result: a fit of the campaign in the first session's frame (its estimated set and start).
-        frames: the start of every session's base.
+        frames: the start of every session's base (and, when ``frames.tools`` is given, of its markers:
+            each session then gets its own marker parameters, the offsets from the first's are estimated).
         loss: the loss ``result`` was fitted with (a robust fit's flagged outliers are left out).
 
     Returns:
-        The result with the shared parameters and the first session's base re-estimated, its covariance
-        (the other sessions' bases marginalised), variance factor and RMS; and every session's base.
+        The result with the shared parameters and the first session's frames re-estimated, its covariance
+        (the other sessions' frames marginalised), variance factor and RMS; and every session's frames
+        (with the standard errors of the marker offsets from the first session's).
+
+    Raises:
+        DegenerateInput: these data do not determine every session's marker offsets.
     """
     t0 = time.perf_counter()
     layout, noise = result.layout, result.noise
     est = result.base_indices
-    base = np.arange(layout.base_slice.start, layout.base_slice.stop)
-    # the first session's base components that the base set keeps (the others are absorbed by joint
-    # parameters, an exact symmetry); every other session's move from it is a full rigid motion: 6 each
-    in_base = np.isin(est, base)
-    ne, nb, S = est.size, base.size, sessions.n
+    per = np.arange(layout.base_slice.start, layout.base_slice.stop)
+    tool = np.arange(layout.tool_slice.start, layout.tool_slice.stop)
+    own_markers = frames.tools is not None
+    if own_markers:
+        per = np.concatenate([per, tool])
+    # the first session's frame components that the base set keeps (the others are absorbed by joint
+    # parameters, an exact symmetry); every other session's frames are its own: a full rigid motion (6) each,
+    # and its full marker parameters (their offsets from the first session's are determined by the shared joints)
+    in_per = np.isin(est, per)
+    ne, npp, S = est.size, per.size, sessions.n
     keep = _fitted(result, campaign.n_measurements, loss)
     parts = [campaign.subset(np.flatnonzero(keep & (sessions.index == s))) for s in range(S)]
-    starts = [base_vector(chain, frames.bases[s]) for s in range(S)]
+    starts = [session_x(layout, result.x, chain, frames, s)[per] for s in range(S)]
 
-    def session_x(theta: np.ndarray, s: int) -> np.ndarray:
+    def x_of(theta: np.ndarray, s: int) -> np.ndarray:
         x = result.x.copy()
         x[est] = theta[:ne]
         if s > 0:
-            x[base] = theta[ne + (s - 1) * nb : ne + s * nb]
+            x[per] = theta[ne + (s - 1) * npp : ne + s * npp]
         return x
 
     def fun(theta: np.ndarray) -> np.ndarray:
         return np.concatenate(
-            [residuals(chain, layout, session_x(theta, s), p, noise, jacobian=False)[0] for s, p in enumerate(parts)]
+            [residuals(chain, layout, x_of(theta, s), p, noise, jacobian=False)[0] for s, p in enumerate(parts)]
         )
 
     def jac(theta: np.ndarray) -> np.ndarray:
         blocks = []
         for s, p in enumerate(parts):
-            J = residuals(chain, layout, session_x(theta, s), p, noise)[1]
-            out = np.zeros((J.shape[0], ne + (S - 1) * nb))
+            J = residuals(chain, layout, x_of(theta, s), p, noise)[1]
+            out = np.zeros((J.shape[0], ne + (S - 1) * npp))
             out[:, :ne] = J[:, est]
             if s > 0:
-                out[:, np.flatnonzero(in_base)] = 0.0
-                out[:, ne + (s - 1) * nb : ne + s * nb] = J[:, base]
+                out[:, np.flatnonzero(in_per)] = 0.0
+                out[:, ne + (s - 1) * npp : ne + s * npp] = J[:, per]
             blocks.append(out)
         return np.vstack(blocks)
 
@@ -247,7 +335,14 @@ def refine_sessions(
     J, r = jac(res.x), res.fun
     rows = rows_per_measurement(campaign.measurement)
     inlier = np.repeat(np.abs(r).reshape(-1, rows).max(axis=1) <= 5.0, rows)
-    cov = np.linalg.pinv(J[inlier].T @ J[inlier])[:ne, :ne]
+    info = J[inlier].T @ J[inlier]
+    full_cov = np.linalg.pinv(info)
+    if own_markers and np.linalg.matrix_rank(info, tol=1e-10 * max(float(np.abs(info).max()), 1e-300)) < res.x.size:
+        raise DegenerateInput(
+            "these data do not determine every session's marker offset (--session-frames base+markers): "
+            "measure more configurations per session, or fit the base frames only"
+        )
+    cov = full_cov[:ne, :ne]
     dof = max(int(inlier.sum()) - res.x.size, 1)
     pos = r.reshape(-1, rows)[:, :3] * noise.sigma
     c = result.convergence
@@ -264,44 +359,68 @@ def refine_sessions(
     )
     refined = replace(
         result,
-        x=session_x(res.x, 0),
+        x=x_of(res.x, 0),
         std_errors=np.sqrt(np.diag(cov)),
         covariance=cov,
         variance_factor=float(r[inlier] @ r[inlier] / dof),
         rms_after=float(np.sqrt(np.mean(np.sum(pos**2, axis=1)))),
         convergence=conv,
     )
-    bases = np.array([chain.base_nominal @ se3_exp(session_x(res.x, s)[base]) for s in range(S)])
-    return refined, SessionFrames(sessions.labels, bases)
+    xs = [x_of(res.x, s) for s in range(S)]
+    bases = np.array([chain.base_nominal @ se3_exp(x[layout.base_slice]) for x in xs])
+    if not own_markers:
+        return refined, SessionFrames(sessions.labels, bases)
+    return refined, SessionFrames(
+        sessions.labels,
+        bases,
+        np.array([x[layout.tool_slice] for x in xs]),
+        _offset_se(full_cov, est, tool, ne, npp - tool.size, npp, S),
+    )
 
 
-def session_report(
+def _offset_se(cov: np.ndarray, est: np.ndarray, tool: np.ndarray, ne: int, nb: int, npp: int, S: int) -> np.ndarray:
+    """``(S, T)`` standard errors of every session's marker parameters minus the first session's (zeros first)."""
+    out = np.zeros((S, tool.size))
+    first = {int(i): k for k, i in enumerate(est)}  # the first session's estimated marker parameters
+    for s in range(1, S):
+        A = np.zeros((tool.size, cov.shape[0]))
+        A[:, ne + (s - 1) * npp + nb : ne + s * npp] = np.eye(tool.size)
+        for t, i in enumerate(tool):
+            if int(i) in first:
+                A[t, first[int(i)]] -= 1.0
+        out[s] = np.sqrt(np.clip(np.diag(A @ cov @ A.T), 0.0, None))
+    return out
+
+
+def settle_in_first_frame(
     chain: Chain,
+    result: CalibrationResult,
     campaign: Campaign,
     sessions: Sessions,
-    result: CalibrationResult,
     frames: SessionFrames,
-    noise: Noise,
-) -> dict[str, dict[str, object]]:
-    """Per session: its base placement, its move from the first, observations, RMS (m).
+    loss: str = "linear",
+) -> tuple[CalibrationResult, Campaign]:
+    """The joint fit and its campaign in the first session's frame (:func:`in_first_frame`), consistent.
 
-    ``calibrated_rms_m`` is the calibrated model with the session's jointly fitted base;
-    ``nominal_frames_fitted_rms_m`` the nominal joints with this session's own frames fitted alone.
+    With shared markers the campaign is a rigid change of frame: its least-squares minimum is the joint
+    fit's. With per-session markers the correction ``p_1(q) - p_s(q)`` is held fixed in the returned
+    campaign, so its gradient differs from the joint fit's by that correction's derivative (1 mm of
+    marker offset: a relative gradient about 1e-5); a few Gauss-Newton steps of the estimated parameters
+    on the held campaign, re-corrected after each, settle both (a change far below the standard errors,
+    which are the joint fit's).
     """
-    out = frames.to_dict()
-    for s, label in enumerate(sessions.labels):
-        part = campaign.subset(sessions.rows(s))
-        x = result.x.copy()
-        x[result.layout.base_slice] = base_vector(chain, frames.bases[s])
-        e_cal, _ = held_out_errors(chain, result.layout, x, part)
-        nominal = identify(
-            chain, part, noise, FitOptions(groups=("base", "tool"), raise_on_failure=False, refit_inliers=False)
-        )
-        e_nom, _ = held_out_errors(chain, nominal.layout, nominal.x, part)
-        out[label] |= {
-            "n_measurements": part.n_measurements,
-            "n_configurations": part.n_configurations,
-            "calibrated_rms_m": float(np.sqrt(np.mean(e_cal**2))),
-            "nominal_frames_fitted_rms_m": float(np.sqrt(np.mean(e_nom**2))),
-        }
-    return out
+    layout = result.layout
+    first = in_first_frame(chain, layout, result.x, campaign, sessions, frames)
+    if frames.tools is None or sessions.n == 1:
+        return result, first
+    est = result.base_indices
+    rows = np.repeat(_fitted(result, campaign.n_measurements, loss), rows_per_measurement(campaign.measurement))
+    x = result.x.copy()
+    for _ in range(4):
+        r, J = residuals(chain, layout, x, first, result.noise)
+        step = np.linalg.lstsq(J[rows][:, est], -r[rows], rcond=None)[0]
+        x[est] += step
+        first = in_first_frame(chain, layout, x, campaign, sessions, frames)
+        if np.all(np.abs(step) <= 1e-9 * np.maximum(result.std_errors, 1e-300)):
+            break
+    return replace(result, x=x), first
