@@ -40,3 +40,56 @@ def test_candidates_and_empty():
     assert cb.rank == 2 and cb.base.tolist() == [0, 1]
     none = column_basis(np.zeros((5, 3)), rank_tol=1e-10, zero_tol=1e-10)
     assert none.rank == 0 and none.base.size == 0 and not none.live.any()
+
+
+def _greedy_reference(M: np.ndarray, limit: int, floor: float) -> list[int]:
+    """The pivoting loop as first written (np.linalg.norm, np.outer, argbest): what pivoted_columns must choose."""
+    from bushing_pin.decisions import argbest
+
+    W = np.array(M, dtype=float, copy=True)
+    chosen: list[int] = []
+    Q = np.zeros((W.shape[0], 0))
+    for _ in range(min(limit, W.shape[1], W.shape[0])):
+        norms = np.sqrt(np.einsum("ij,ij->j", W, W))
+        norms[chosen] = -np.inf
+        k = argbest(norms)
+        if not norms[k] > floor:
+            break
+        q = W[:, k] - Q @ (Q.T @ W[:, k])
+        q = q - Q @ (Q.T @ q)
+        q /= np.linalg.norm(q)
+        Q = np.column_stack([Q, q])
+        W = W - np.outer(q, q @ W)
+        chosen.append(k)
+    return chosen
+
+
+@pytest.mark.parametrize("kind", ["gaussian", "rank-deficient", "unit columns", "small integers", "graded", "nan"])
+def test_pivots_are_the_greedy_loops(kind):
+    """The inlined tie rule and in-place deflation choose the columns the plain loop chooses, in its order.
+
+    Unit columns all tie at the first pivot, small integers give exact ties and duplicates, graded columns
+    reach the floor, a NaN column takes argbest's path: any change of the pivot rule fails here.
+    """
+    from bushing_pin.linalg import pivoted_columns
+
+    rng = np.random.default_rng(
+        ["gaussian", "rank-deficient", "unit columns", "small integers", "graded", "nan"].index(kind)
+    )
+    for _ in range(60):
+        k, n = int(rng.integers(1, 30)), int(rng.integers(1, 40))
+        A = rng.normal(size=(k, n))
+        if kind == "rank-deficient":
+            r = int(rng.integers(1, max(2, min(k, n))))
+            A = rng.normal(size=(k, r)) @ rng.normal(size=(r, n))
+        elif kind == "unit columns":
+            A /= np.linalg.norm(A, axis=0)
+        elif kind == "small integers":
+            A = rng.integers(-2, 3, size=(k, n)).astype(float)
+        elif kind == "graded":
+            A *= np.logspace(-9, 0, n)
+        elif kind == "nan":
+            A[:, int(rng.integers(n))] = np.nan
+        for floor in (0.0, 1e-7):
+            limit = int(rng.integers(1, n + 2))
+            assert pivoted_columns(A, limit, floor) == _greedy_reference(A, limit, floor)

@@ -25,7 +25,7 @@ from typing import cast
 import numpy as np
 
 from bushing_pin.blas import single_blas_thread
-from bushing_pin.decisions import argbest
+from bushing_pin.decisions import TIE_RTOL, argbest
 
 
 @dataclass(frozen=True)
@@ -133,21 +133,35 @@ def pivoted_columns(M: np.ndarray, limit: int, floor: float = 0.0) -> list[int]:
         Column indices in the order chosen.
     """
     W = np.array(M, dtype=float, copy=True)
+    rows = W.shape[0]
     chosen: list[int] = []
-    Q = np.zeros((W.shape[0], 0))
-    for _ in range(min(limit, W.shape[1], W.shape[0])):
+    Q = np.zeros((rows, 0))
+    for _ in range(min(limit, W.shape[1], rows)):
         norms = np.sqrt(np.einsum("ij,ij->j", W, W))
         norms[chosen] = -np.inf
-        k = argbest(norms)
+        k = _first_best(norms)
         if not norms[k] > floor:
             break
-        q = W[:, k] - Q @ (Q.T @ W[:, k])
+        w = W[:, k]
+        q = w - Q @ (Q.T @ w)
         q = q - Q @ (Q.T @ q)
-        q /= np.linalg.norm(q)
+        q /= np.sqrt(q.dot(q))  # np.linalg.norm's arithmetic, without its dispatch
         Q = np.column_stack([Q, q])
-        W = W - np.outer(q, q @ W)
+        W -= q[:, None] * (q @ W)[None, :]  # np.outer's products, in place
         chosen.append(k)
     return chosen
+
+
+def _first_best(norms: np.ndarray) -> int:
+    """:func:`~bushing_pin.decisions.argbest` of ``norms`` (maximising), inlined for the usual all-finite case.
+
+    With a finite largest value (no NaN, no infinity; the ``-inf`` of columns already chosen aside) the lowest
+    index within the tie band of the largest, as ``argbest``; otherwise ``argbest`` itself.
+    """
+    best = float(norms.max())
+    if not np.isfinite(best):
+        return argbest(norms)
+    return int(np.argmax(norms >= best - TIE_RTOL * max(abs(best), 1.0)))
 
 
 def _pivots(Rn: np.ndarray, rank: int, groups: np.ndarray | None, priority: Sequence[str]) -> np.ndarray:

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from bushing_pin import fastpath
 from bushing_pin.budget import prepare, simulate_commissioning
@@ -222,3 +224,128 @@ def test_hand_eye_fit_matches_reference(commissioned):
     np.testing.assert_allclose(fast.loo_std_errors, ref.loo_std_errors, rtol=1e-6)
     np.testing.assert_allclose(fast.identifiability.std, ref.identifiability.std, rtol=1e-6)
     np.testing.assert_allclose(fast.profile_rms, ref.profile_rms, rtol=1e-6)
+
+
+def test_true_stiffness_newton_matches_the_least_squares(prepared):
+    """The world's stiffness by Newton's method against the reference's ``least_squares`` from the same start.
+
+    Reachable figures (1 % draws, as the trials'): Newton reaches the root to rounding (relative figure errors
+    ~1e-16), the reference stops at its gradient tolerance (figure errors up to ~1e-10): the multipliers then
+    differ along the fit's flattest direction (condition number ~150, measured <= 7e-8 relative over 3000
+    draws; 1e-6), the figures (~1 mm, ~0.05 mm) by the reference's stopping error (measured 1.2e-13 m; 1e-12 m,
+    a thousandth of what a trial is compared to). An unreachable draw (Monte Carlo
+    trial 1206's) has no root: the Newton iteration gives up and the reference solver answers, bit for bit.
+    """
+    import dataclasses
+
+    from bushing_pin.budget.commissioning import fea_newton, fea_targets, true_stiffness
+    from bushing_pin.load.fit import hook_figures
+    from bushing_pin.load.loadcase import LoadCase
+
+    def figures(model):
+        return np.concatenate(
+            [hook_figures(model, prepared.nominal, prepared.fea.q, LoadCase.from_ratio(r))[0] for r in ("1:1", "2:1")]
+        )
+
+    rng = np.random.default_rng(17)
+    for err in rng.normal(size=(25, 4)) * prepared.settings.fea_uncertainty:
+        fast = true_stiffness(prepared, err)
+        with fastpath.reference():
+            ref = true_stiffness(prepared, err)
+        goal = np.array([v for r in ("1:1", "2:1") for v in fea_targets(err)[r]])
+        np.testing.assert_allclose(figures(fast), goal, rtol=1e-12, atol=0)  # the root, to rounding
+        np.testing.assert_allclose(figures(ref), goal, rtol=1e-8, atol=0)  # the reference's stopping error
+        np.testing.assert_allclose(fast.theta, ref.theta, rtol=1e-6, atol=0)
+        np.testing.assert_allclose(figures(fast), figures(ref), rtol=0, atol=1e-12)  # m: 1e-3 of the trial's 1e-9
+    far = np.random.default_rng([1206, 1]).normal(size=4) * prepared.settings.fea_uncertainty
+    targets = fea_targets(far)
+    problem = dataclasses.replace(prepared.fea_equations, goal=np.array([v for r in targets for v in targets[r]]))
+    assert fea_newton(problem, prepared.fea_start) is None
+    with fastpath.reference():
+        ref = true_stiffness(prepared, far)
+    assert np.array_equal(true_stiffness(prepared, far).theta, ref.theta)
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    damping=st.floats(1e-6, 1e3),
+)
+def test_hand_eye_predicted_decrease_is_exact_on_a_linear_problem(seed, damping):
+    """The damped step's predicted cost decrease is the actual one when the residuals are linear in ``x``.
+
+    ``f(s) = f0 + J s``: the cost drop of ``s = -(A + D)^-1 g`` is ``-(2 g^T s + s^T A s)`` exactly, what
+    :func:`_predicted` gives from ``A`` and ``D`` alone; rounding of ``|f|^2 ~ 1e2`` is ~1e-13.
+    """
+    from bushing_pin.calibration.hand_eye.solve import _predicted
+
+    rng = np.random.default_rng(seed)
+    J, f0 = rng.normal(size=(40, 9)), rng.normal(size=40)
+    A, g = J.T @ J, J.T @ f0
+    D = damping * np.diag(A)
+    step = -np.linalg.solve(A + np.diag(D), g)
+    actual = f0 @ f0 - (f0 + J @ step) @ (f0 + J @ step)
+    assert _predicted(step, A, D) == pytest.approx(actual, rel=1e-9, abs=1e-11 * (f0 @ f0))
+
+
+@pytest.mark.parametrize("seed", [24, 37])
+def test_hand_eye_stops_without_crawling(prepared, seed):
+    """Commissionings whose last hand-eye solve crawls in the reference (flat cost, 17-19 evaluations).
+
+    The fast path's stopping tests (:mod:`bushing_pin.calibration.hand_eye.solve`) end on the step whose
+    predicted and actual changes are below 1e-12 of the cost; the reference schedule's steps after it move
+    the placement by less than its stopping tolerance: the same returns, checks and placement to 1e-9 m
+    (measured <= 4e-12 m), the final solve in at most half the reference's evaluations (measured 4 of 17-19).
+    """
+    from bushing_pin.calibration.hand_eye.joints import HandEyeOptions, fit_scanner
+
+    c, _ = simulate_commissioning(prepared, seed)
+    he = c.hand_eye
+    options = HandEyeOptions(sigma=he.options.sigma)
+    fast = fit_scanner(c.model, c.artefact_scan, c.prior, options, origin_prior=he.origin_prior)
+    with fastpath.reference():
+        ref = fit_scanner(c.model, c.artefact_scan, c.prior, options, origin_prior=he.origin_prior)
+    assert ref.nfev >= 15  # the case this is about: the reference crawls
+    assert fast.nfev <= ref.nfev // 2
+    np.testing.assert_array_equal(fast.kept, ref.kept)
+    assert (fast.n_grazing, fast.n_outliers, fast.rounds) == (ref.n_grazing, ref.n_outliers, ref.rounds)
+    assert [ch.passed for ch in fast.verdict.checks] == [ch.passed for ch in ref.verdict.checks]
+    np.testing.assert_allclose(fast.placement, ref.placement, rtol=0, atol=1e-9)
+
+
+def test_stalled_exact_range_phase_gives_the_budget_answer(prepared, monkeypatch):
+    """The exact range phase gives up when it stalls, with the answer of spending its whole budget.
+
+    Grazing rays clamp the range Jacobian at ``MIN_COS``: the exact cost reaches its minimum to rounding in a
+    few steps, then its relative gradient (3e-8 .. 4e-4 on these scans) cannot fall to 1e-8 in any number of
+    iterations, and the fit solves the first-order form from the same start. Giving up after ``STALL`` flat
+    steps must leave that answer as it was (bit for bit: the first-order solve does not see the exact phase's
+    iterates), in fewer iterations. Seeds whose scans stall (about 1 in 7 does).
+    """
+    import bushing_pin.scan.cylinder as cylinder
+
+    sigma = prepared.settings.profiler_sigma
+    stalled = 0
+    for seed in (29, 39, 44, 55):
+        loc = simulate_commissioning(prepared, seed)[0].localisation
+        kw = {
+            "directions": loc.scan.directions,
+            "reference_direction": loc.fitted.direction,
+            "axis_hint": loc.fitted.direction,
+            "noise": sigma,
+        }
+        fit = cylinder.fit_cylinder(loc.points, **kw)
+        with monkeypatch.context() as m:
+            m.setattr(cylinder, "STALL", 10**6)  # never: the exact phase spends its budget
+            budget = cylinder.fit_cylinder(loc.points, **kw)
+        assert (fit.residual, fit.stop_reason) == (budget.residual, budget.stop_reason)
+        np.testing.assert_array_equal(fit.inliers, budget.inliers)
+        for name in ("point", "direction", "covariance"):
+            np.testing.assert_array_equal(getattr(fit, name), getattr(budget, name), err_msg=name)
+        assert fit.radius == budget.radius
+        if fit.iterations < budget.iterations:  # it stalled: the first-order form, 20 iterations fewer or more
+            stalled += 1
+            assert fit.residual == "range, first order" and fit.iterations <= budget.iterations - 20
+        else:  # a relative gradient below COST_GTOL (44: 3.5e-8) is no proof of a clamped Jacobian: the budget runs
+            assert fit.iterations == budget.iterations
+    assert stalled >= 2

@@ -34,6 +34,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.optimize import least_squares
 
+from bushing_pin import fastpath
 from bushing_pin.calibration.hand_eye import (
     DEFAULT_SPHERE,
     ArtefactPrior,
@@ -299,12 +300,50 @@ def true_stiffness(prepared: Prepared, error: np.ndarray) -> StiffnessModel:
     fea = prepared.fea
     targets = fea_targets(error)  # the equations are the nominal geometry's (built once); only the goal moves
     problem = dataclasses.replace(prepared.fea_equations, goal=np.array([v for r in targets for v in targets[r]]))
+    log_scales = fea_newton(problem, prepared.fea_start) if fastpath.fast() else None
+    if log_scales is None:  # the reference arithmetic, or a start the damped Newton iteration cannot leave
 
-    def residual(s: np.ndarray) -> np.ndarray:
-        return problem.figures(s) / problem.goal - 1.0
+        def residual(s: np.ndarray) -> np.ndarray:
+            return problem.figures(s) / problem.goal - 1.0
 
-    res = least_squares(residual, prepared.fea_start, method="trf", xtol=1e-14, ftol=1e-14)
-    return scaled_stiffness(fea.nominal, np.exp(res.x))
+        log_scales = least_squares(residual, prepared.fea_start, method="trf", xtol=1e-14, ftol=1e-14).x
+    return scaled_stiffness(fea.nominal, np.exp(log_scales))
+
+
+def fea_newton(problem: FeaProblem, start: np.ndarray, max_iter: int = 12) -> np.ndarray | None:
+    """``(4,)`` log-multipliers that reproduce ``problem``'s figures exactly, by Newton's method from ``start``.
+
+    Four figures, four multipliers: the root of ``figures / goal - 1`` on the analytic Jacobian
+    (:meth:`~bushing_pin.load.fit.FeaProblem.relative_jacobian`), converging quadratically from the nominal
+    match's multipliers (a world's figures are 1 % off); done when the relative figure errors are at rounding
+    (cost ``<= 1e-28``, i.e. ~1e-14 each). The root :func:`scipy.optimize.least_squares` (``trf``,
+    ``xtol = ftol = 1e-14``) reaches from the same start, to rounding, without its finite differences.
+    ``None`` when no root is reached in ``max_iter`` steps (unreachable figures: the caller's least squares
+    finds the nearest model) or the problem is not square.
+    """
+    if problem.goal.size != 4:
+        return None
+    P = np.stack([problem.parts[r] for r in problem.ratios])  # (2, 4, 3)
+    rest = np.stack([problem.rest[r] for r in problem.ratios])  # (2, 3)
+    goal = problem.goal.reshape(2, 2)
+    s = np.array(start, dtype=float)
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        for _ in range(max_iter + 1):
+            dd = P * np.exp(s)[None, :, None]  # d(displacement) / d(log scale), (2, 4, 3)
+            d = rest + dd.sum(axis=1)
+            total = np.sqrt(np.einsum("nj,nj->n", d, d))
+            r = (np.column_stack([total, np.abs(d[:, 0])]) / goal - 1.0).reshape(4)
+            cost = 0.5 * float(r @ r)
+            if not np.isfinite(cost):
+                return None
+            if cost <= 1e-28:
+                return s
+            J = np.stack([np.einsum("nkj,nj->nk", dd, d) / total[:, None], np.sign(d[:, :1]) * dd[..., 0]], axis=1)
+            try:
+                s = s - np.linalg.solve((J / goal[:, :, None]).reshape(4, 4), r)
+            except np.linalg.LinAlgError:
+                return None
+    return None
 
 
 def _origin_prior(

@@ -36,7 +36,6 @@ from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from bushing_pin import verdict
 from bushing_pin.calibration.identification import (
@@ -52,6 +51,7 @@ from bushing_pin.calibration.identification import (
     kabsch,
     marker_rows,
     observation_jacobian,
+    refit_columns,
     residuals,
     se3_exp,
     validate,
@@ -178,28 +178,7 @@ def _register(chain: Chain, result: CalibrationResult, x: np.ndarray, part: Camp
     x = x.copy()
     x[layout.base_slice] = base_vector(chain, T @ chain.base_nominal @ se3_exp(x[layout.base_slice]))
 
-    def full(v: np.ndarray) -> np.ndarray:
-        out = x.copy()
-        out[cols] = v
-        return out
-
-    def fun(v: np.ndarray) -> np.ndarray:
-        return residuals(chain, layout, full(v), part, result.noise, jacobian=False)[0]
-
-    def jac(v: np.ndarray) -> np.ndarray:
-        return residuals(chain, layout, full(v), part, result.noise)[1][:, cols]
-
-    res = least_squares(
-        fun,
-        x[cols],
-        jac=jac,
-        method="lm",
-        x_scale="jac",
-        ftol=1e-12,
-        xtol=1e-12,
-        gtol=1e-12,
-    )
-    return full(res.x)
+    return refit_columns(chain, layout, result.noise, x, part, cols, tol=1e-12)[1]
 
 
 def _half(S: np.ndarray) -> np.ndarray:

@@ -22,8 +22,9 @@ Algorithm:
 4. **Polish**: Levenberg-Marquardt on the inliers: the radial residual, unweighted, or with rays
    the exact range residual, weighted by the noise model (weights refreshed from the estimate
    between full solves, at most 30 rounds, until the cylinder moves less than 1e-9 of its scale).
-   When the exact range cost is too rough to converge in :data:`EXACT_BUDGET` iterations (grazing
-   rays that start or stop missing, as on real scans) the fit says so and solves the first-order
+   When the exact range cost is too rough to converge in :data:`EXACT_BUDGET` iterations, or stalls
+   (:data:`~bushing_pin.scan.cylinder_lm.STALL` flat steps at a relative gradient its clamped Jacobian cannot
+   lower: grazing rays that start or stop missing, as on real scans) the fit says so and solves the first-order
    form ``(rho - R) / |n . u|`` (``n . u`` where the ray enters the current cylinder) instead; the
    two differ by ``O(r^2 / R)``. Stopping rule of each solve: :mod:`~bushing_pin.scan.cylinder_lm`
    (relative gradient below 1e-8; or an undamped step below 1e-10 of the scale with a relative cost
@@ -55,7 +56,7 @@ import numpy as np
 from bushing_pin.errors import ConvergenceError, DegenerateInput, InvalidParameter
 from bushing_pin.scan.cylinder_checks import check_fit
 from bushing_pin.scan.cylinder_init import candidate_starts, hint_start
-from bushing_pin.scan.cylinder_lm import GTOL, Lm, normalised_range, polish, robust_scale
+from bushing_pin.scan.cylinder_lm import GTOL, STALL, Lm, normalised_range_and_facing, polish, robust_scale
 from bushing_pin.scan.cylinder_model import cylinder_residuals, facing_blocks, perp_basis
 from bushing_pin.scan.cylinder_start import HINT_SLACK, hint_cost, refine_starts
 from bushing_pin.scan.noise import check_incidence_exponent, range_sigma_factor
@@ -330,10 +331,14 @@ def _fit_from(pts, dirs, prof, starts, centroid, extent, opts: _Options):
 
     inner = None
     if dirs is not None:
-        inner = facing_blocks(pts, dirs, p, d) > 0.0
+        if robust:  # the facing and the normalised range residual from one pass
+            z, face = normalised_range_and_facing(pts, dirs, p, d, R, incidence_exponent)
+        else:
+            face = facing_blocks(pts, dirs, p, d)
+        inner = face > 0.0
         inliers &= ~inner
+        del face
         if robust:  # re-trim on the normalised range residual of every first-hit point
-            z = normalised_range(pts, dirs, p, d, R, incidence_exponent)
             med, s = robust_scale(z[inliers], floor)
             inliers = ~inner & (np.abs(z - med) <= trim * s)
             del z
@@ -358,8 +363,9 @@ def _fit_from(pts, dirs, prof, starts, centroid, extent, opts: _Options):
     if residual == "range, first order" and D is not None:
         reason = None
     else:
+        fallback = D is not None and residual != "range"  # the first-order form if the exact one stalls
         p, d, R, it, reason, rel_g, (cost, JtJ) = polish(
-            P, D, start, centroid, scale, extent, budget, incidence_exponent
+            P, D, start, centroid, scale, extent, budget, incidence_exponent, stall=STALL if fallback else None
         )
         iterations += it
     form = "radial" if D is None else "range"

@@ -33,6 +33,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from bushing_pin.errors import DegenerateInput
+from bushing_pin.order_statistics import partition_median, partition_quantile
 from bushing_pin.scan.cylinder_model import perp_basis
 
 _MAD_TO_SIGMA = 1.4826
@@ -72,7 +73,7 @@ def _circle_lmeds(uv: np.ndarray, rng: np.random.Generator, samples: int) -> tup
     centres = a + np.column_stack([cx, cy])
     radii = np.hypot(cx, cy)
     res = np.abs(np.hypot(uv[None, :, 0] - centres[:, 0:1], uv[None, :, 1] - centres[:, 1:2]) - radii[:, None])
-    best = int(np.argmin(np.quantile(res, SCORE_QUANTILE, axis=1)))
+    best = int(np.argmin(partition_quantile(res, SCORE_QUANTILE)))
     return centres[best], float(radii[best])
 
 
@@ -97,7 +98,7 @@ def fit_circle_2d(
     for c, r in starts:
         c, r = _refine_circle(u, v, np.asarray(c, float), float(r), iters)
         res = np.hypot(u - c[0], v - c[1]) - r
-        score = float(np.quantile(np.abs(res), SCORE_QUANTILE))
+        score = float(partition_quantile(np.abs(res), SCORE_QUANTILE))
         if np.isfinite(score) and (best is None or score < best[0]):
             best = (score, c, r, res)
     if best is None:
@@ -111,7 +112,7 @@ def _refine_circle(u, v, c, r, iters):
         du, dv = u - c[0], v - c[1]
         rho = np.hypot(du, dv)
         res = rho - r
-        mad = float(np.median(np.abs(res - np.median(res))))
+        mad = partition_median(np.abs(res - partition_median(res)))
         keep = np.abs(res) <= max(4.0 * _MAD_TO_SIGMA * mad, 1e-12)
         if keep.sum() < 3:
             keep[:] = True
@@ -231,7 +232,7 @@ def _score_axis(y, d, extent, rng):
     c, r, res = fit_circle_2d(np.column_stack([y @ e1, y @ e2]), rng=rng)
     if not np.isfinite(r) or r > 1e3 * extent:  # a plane seen along this axis
         return None
-    return float(np.quantile(np.abs(res), SCORE_QUANTILE)), c[0] * e1 + c[1] * e2, d, r
+    return float(partition_quantile(np.abs(res), SCORE_QUANTILE)), c[0] * e1 + c[1] * e2, d, r
 
 
 def candidate_starts(

@@ -9,16 +9,34 @@ Stopping rule of a solve: the relative gradient ``max_k |J_k . r| / (|J_k| |r|)`
 (MINPACK's and SciPy's default), or an undamped (Gauss-Newton-like) step below ``XTOL`` of the scale
 with a relative cost change below ``FTOL``, or, when no step lowers the cost any more, a relative
 gradient below ``COST_GTOL``: the cost is then flat to rounding along every step LM can take.
+
+A solve may also be told to give up when it has *stalled*: :data:`STALL` steps in a row lower the cost by at
+most ``FTOL`` of it while the relative gradient exceeds ``COST_GTOL``. A linearisation that is the cost's
+predicts a decrease of at least ``rel_g^2`` of the cost for its Gauss-Newton step (``g^T A^-1 g >=
+max_k g_k^2 / A_kk``), more than ``FTOL`` there; a cost that stays flat instead is not the linearisation's
+(the exact range cost with grazing rays, whose Jacobian is clamped at
+:data:`~bushing_pin.scan.cylinder_model.MIN_COS`: it reaches its minimum to rounding in a few steps and then
+cannot meet the gradient rule in any number). The polish's exact range phase, which has the first-order form
+to fall back on, gives up so instead of spending its whole budget.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from bushing_pin.errors import DegenerateInput
-from bushing_pin.scan.cylinder_model import apply_step, cylinder_residuals, normal_equations
+from bushing_pin.order_statistics import partition_median
+from bushing_pin.scan.cylinder_model import (
+    apply_step,
+    cylinder_residuals,
+    normal_equations,
+    radial_and_entry_cos,
+    ray_figures,
+    staged_normal_equations,
+    weighted_normal_equations,
+)
 from bushing_pin.scan.noise import range_sigma_factor
 
 #: Stopping rule: relative gradient, relative step, relative cost change.
@@ -29,27 +47,58 @@ COST_GTOL = 1e-7
 #: solve, until the cylinder moves less than 1e-9 of its scale (a fixed-point iteration; on the real
 #: mug it contracts by about 0.3 per round: 15 rounds). Not settling within the budget is a failure.
 WEIGHT_ROUNDS = 30
+#: Flat steps in a row at a relative gradient above ``COST_GTOL`` after which a solve told to has stalled.
+STALL = 3
 
 
 @dataclass
 class Lm:
-    """Levenberg-Marquardt state on one point set (weights fixed)."""
+    """Levenberg-Marquardt state on one point set (weights fixed).
+
+    ``keep_rows``: keep the unweighted residuals and Jacobian of the last step taken, so that a new run from
+    there with new weights (the robust phase's reweighting, the polish's rounds) starts without evaluating
+    them again (the same figures: :func:`~bushing_pin.scan.cylinder_model.weighted_normal_equations`).
+    """
 
     P: np.ndarray
     D: np.ndarray | None
     w: np.ndarray | None
     ref: np.ndarray
     scale: float
+    keep_rows: bool = False
+    _rows: tuple | None = field(default=None, repr=False)
+
+    def _kept(self, p, d, R):
+        """The kept ``(r, J^T, basis)`` when they are at ``(p, d, R)`` (the same arrays), else ``None``."""
+        k = self._rows
+        if k is not None and k[0] is p and k[1] is d and k[2] == R:
+            return k[3:]
+        return None
 
     def evaluate(self, p, d, R):
         """``(cost, J^T W J, J^T W r, basis)`` at ``(p, d, R)``."""
+        kept = self._kept(p, d, R)
+        if kept is not None:
+            return weighted_normal_equations(kept[0], kept[1], self.w, kept[2])
         return normal_equations(self.P, self.D, self.w, p, d, R)
 
-    def run(self, p, d, R, max_iterations: int, gtol=GTOL, xtol=XTOL, ftol=FTOL):
-        """Iterate; returns ``(p, d, R, iterations, reason or None, relative gradient, (cost, JtJ))``."""
+    def residuals(self, p, d, R) -> np.ndarray:
+        """The unweighted residuals ``(n,)`` at ``(p, d, R)``, as from ``cylinder_residuals``."""
+        kept = self._kept(p, d, R)
+        if kept is not None:
+            return kept[0].copy()
+        return cylinder_residuals(self.P, self.D, p, d, R)[0]
+
+    def run(self, p, d, R, max_iterations: int, gtol=GTOL, xtol=XTOL, ftol=FTOL, stall: int | None = None):
+        """Iterate; returns ``(p, d, R, iterations, reason or None, relative gradient, (cost, JtJ))``.
+
+        ``stall``: give up (reason ``None``) after this many steps in a row that lower the cost by at most
+        ``ftol`` of it while the relative gradient exceeds :data:`COST_GTOL` (module docstring); ``None``: never.
+        """
         cost, A, g, basis = self.evaluate(p, d, R)
         m = len(self.P)
         lam = 1e-4
+        stalled = 0
         for it in range(max_iterations + 1):
             diag = np.maximum(np.diag(A), 1e-300)
             rel_g = float(np.max(np.abs(g) / np.sqrt(diag * max(cost, 1e-300)))) if cost > 0 else 0.0
@@ -71,8 +120,11 @@ class Lm:
                     raise DegenerateInput("non-finite step in the cylinder fit; the points do not determine a cylinder")
                 p2, d2 = apply_step(p, d, basis[0], basis[1], step, self.ref)
                 R2 = R + step[4]
-                cost2, A2, g2, basis2 = self.evaluate(p2, d2, R2)
-                if cost2 <= cost:
+                cost2, finish = staged_normal_equations(self.P, self.D, self.w, p2, d2, R2, keep_rows=self.keep_rows)
+                if cost2 <= cost:  # the Jacobian only for a step taken
+                    _, A2, g2, basis2, *rows = finish()
+                    if rows and rows[0] is not None:
+                        self._rows = (p2, d2, R2, *rows[0], basis2)
                     break
                 lam *= 4.0
                 if lam > 1e16:  # no step lowers the cost: a minimum to rounding, if the gradient agrees
@@ -84,6 +136,9 @@ class Lm:
             lam = max(lam / 3.0, 1e-12)
             if small and flat:
                 return p, d, R, it + 1, "step", rel_g, (cost, A)
+            stalled = stalled + 1 if flat and rel_g > COST_GTOL else 0
+            if stall is not None and stalled >= stall:  # the linearisation does not describe the cost
+                return p, d, R, it + 1, None, rel_g, (cost, A)
         raise AssertionError("unreachable")  # pragma: no cover
 
 
@@ -99,14 +154,23 @@ def range_weights(P: np.ndarray, D: np.ndarray, p: np.ndarray, d: np.ndarray, R:
 
 def normalised_range(P, D, p, d, R, k) -> np.ndarray:
     """Radial residual as a range error in units of the incidence-dependent noise (first order)."""
-    radial, _ = cylinder_residuals(P, None, p, d, R)
-    return radial * np.sqrt(range_weights(P, D, p, d, R, k))
+    radial, cos = radial_and_entry_cos(P, D, p, d, R)
+    return radial * np.sqrt((cos * range_sigma_factor(cos, k)) ** -2)  # range_weights' from the same pass
 
 
-def polish(P, D, start, centroid, scale, extent, max_iterations, k, first_order=False):
-    """LM on the inliers; with rays, rounds of frozen noise-model weights. Returns :meth:`Lm.run`'s tuple."""
+def normalised_range_and_facing(P, D, p, d, R, k) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`normalised_range` ``(n,)`` and :func:`~bushing_pin.scan.cylinder_model.facing` ``(n,)``, one pass."""
+    radial, cos, face = ray_figures(P, D, p, d, R)
+    return radial * np.sqrt((cos * range_sigma_factor(cos, k)) ** -2), face
+
+
+def polish(P, D, start, centroid, scale, extent, max_iterations, k, first_order=False, stall=None):
+    """LM on the inliers; with rays, rounds of frozen noise-model weights. Returns :meth:`Lm.run`'s tuple.
+
+    ``stall``: :meth:`Lm.run`'s (the exact range phase that has the first-order form to fall back on).
+    """
     p, d, R = start
-    solver = Lm(P, None if first_order else D, None, centroid, scale)
+    solver = Lm(P, None if first_order else D, None, centroid, scale, keep_rows=first_order)
     rounds = 1 if D is None or (k == 0 and not first_order) else WEIGHT_ROUNDS
     out = None
     total = 0
@@ -117,7 +181,7 @@ def polish(P, D, start, centroid, scale, extent, max_iterations, k, first_order=
             _, cos = cylinder_residuals(P, D, p, d, R)
             solver.w = range_sigma_factor(cos, k) ** -2
         p_old, d_old, R_old = p, d, R
-        out = solver.run(p, d, R, max_iterations)
+        out = solver.run(p, d, R, max_iterations, stall=stall)
         p, d, R, it, reason = out[:5]
         total += it
         if reason is None:
@@ -131,5 +195,5 @@ def polish(P, D, start, centroid, scale, extent, max_iterations, k, first_order=
 
 def robust_scale(z: np.ndarray, floor: float) -> tuple[float, float]:
     """Median and ``1.4826 MAD`` (at least ``floor``) of ``z``."""
-    med = float(np.median(z))
-    return med, max(1.4826 * float(np.median(np.abs(z - med))), floor)
+    med = partition_median(z)
+    return med, max(1.4826 * partition_median(np.abs(z - med)), floor)

@@ -152,6 +152,18 @@ def _rows(P, D, p, d, R, *, jacobian: bool, basis=None):
     workspace (:func:`_workspace`): they agree to rounding, and the returned arrays are views of the
     workspace, valid until the next call.
     """
+    res, cos, miss = _residual_rows(P, D, p, d, R, basis)
+    return res, _jacobian_rows(len(P), D is None, miss) if jacobian else None, cos
+
+
+def _jacobian_rows(n: int, radial: bool, miss: np.ndarray | None) -> np.ndarray:
+    """``J^T`` ``(5, n)`` of the residuals :func:`_residual_rows` just left in the workspace (no call between)."""
+    W = _workspace(n)
+    return _radial_jacobian_rows(W) if radial else _range_jacobian_rows(W, miss)
+
+
+def _residual_rows(P, D, p, d, R, basis):
+    """Residuals ``(n,)``, ``|n . u|`` ``(n,)`` and the missing rays' mask (``None``: none miss) into the workspace."""
     e1, e2 = perp_basis(d) if basis is None else basis
     BT = np.array([e1, e2, d])
     n = len(P)
@@ -159,7 +171,7 @@ def _rows(P, D, p, d, R, *, jacobian: bool, basis=None):
     X, Y = W[20:23], W[0:3]
     np.subtract(P.T, p[:, None], out=X)
     np.matmul(BT, X, out=Y)  # (3, n): u, v, w
-    uu, vv, ww = Y
+    uu, vv = Y[0], Y[1]
     if D is None:
         rho, tmp, res, cos = W[3], W[4], W[5], W[6]
         np.multiply(uu, uu, out=rho)
@@ -168,18 +180,7 @@ def _rows(P, D, p, d, R, *, jacobian: bool, basis=None):
         np.sqrt(rho, out=rho)
         np.subtract(rho, R, out=res)
         cos.fill(1.0)
-        if not jacobian:
-            return res, None, cos
-        q = tmp
-        np.maximum(rho, 1e-300, out=q)
-        np.divide(-1.0, q, out=q)
-        J = W[7:12]
-        np.multiply(uu, q, out=J[2])
-        np.multiply(vv, q, out=J[3])
-        np.multiply(ww, J[2], out=J[0])
-        np.multiply(ww, J[3], out=J[1])
-        J[4] = -1.0
-        return res, J, cos
+        return res, cos, None
     Ad = W[3:6]
     np.matmul(BT, D.T, out=Ad)  # the rays in the same basis
     a1, a2 = Ad[0], Ad[1]
@@ -217,7 +218,7 @@ def _rows(P, D, p, d, R, *, jacobian: bool, basis=None):
     H = W[6:9]  # the entry points (3, n)
     np.multiply(Ad, lam, out=H)
     H += Y
-    hu, hv, hw = H
+    hu, hv = H[0], H[1]
     hrho, inv, cos, res = W[9], W[10], W[11], W[13]
     np.multiply(hu, hu, out=hrho)
     np.multiply(hv, hv, out=inv)
@@ -235,11 +236,28 @@ def _rows(P, D, p, d, R, *, jacobian: bool, basis=None):
     if any_miss:  # continuous at tangency: -lam + (distance - R) / MIN_COS
         cos[miss] = MIN_COS
         res[miss] += (hrho[miss] - R) / MIN_COS
-    if not jacobian:
-        return res, None, cos
-    q = inv
+    return res, cos, (miss if any_miss else None)
+
+
+def _radial_jacobian_rows(W: np.ndarray) -> np.ndarray:
+    """The radial ``J^T`` ``(5, n)`` from the workspace :func:`_rows` left (its coordinates and distances)."""
+    uu, vv, ww, rho, q = W[0], W[1], W[2], W[3], W[4]
+    np.maximum(rho, 1e-300, out=q)
+    np.divide(-1.0, q, out=q)
+    J = W[7:12]
+    np.multiply(uu, q, out=J[2])
+    np.multiply(vv, q, out=J[3])
+    np.multiply(ww, J[2], out=J[0])
+    np.multiply(ww, J[3], out=J[1])
+    J[4] = -1.0
+    return J
+
+
+def _range_jacobian_rows(W: np.ndarray, miss: np.ndarray | None) -> np.ndarray:
+    """The range ``J^T`` ``(5, n)`` from the workspace :func:`_rows` left (entry points, ``1 / rho``, ``|n . u|``)."""
+    hu, hv, hw, q, cos = W[6], W[7], W[8], W[10], W[11]
     q /= cos  # d(-lam) = d(radial at the hit) / -(n . u) with n . u < 0 at an entry; a miss the opposite sign
-    if any_miss:
+    if miss is not None:
         q[miss] *= -1.0
     J = W[14:19]
     np.multiply(hu, q, out=J[2])
@@ -247,9 +265,9 @@ def _rows(P, D, p, d, R, *, jacobian: bool, basis=None):
     np.multiply(hw, J[2], out=J[0])
     np.multiply(hw, J[3], out=J[1])
     np.divide(1.0, cos, out=J[4])
-    if any_miss:
+    if miss is not None:
         J[4, miss] *= -1.0
-    return res, J, cos
+    return J
 
 
 #: Points per block of the chunked products (memory of the fit: a few blocks of this many points
@@ -305,6 +323,96 @@ def normal_equations(P: np.ndarray, D: np.ndarray | None, w: np.ndarray | None, 
         A += J.T @ J
         g += J.T @ r
     return cost, A, g, basis
+
+
+def radial_and_entry_cos(P: np.ndarray, D: np.ndarray, p: np.ndarray, d: np.ndarray, R: float):
+    """The radial residuals ``(n,)`` and the rays' ``|n . u|`` at their entries ``(n,)``, in blocks.
+
+    :func:`cylinder_residuals` without rays and with them, in one pass of the fused kernel on the fast path (the
+    distance to the axis from the coordinates the range kernel leaves in the workspace: the same operations,
+    the same figures).
+    """
+    return ray_figures(P, D, p, d, R)[:2]
+
+
+def ray_figures(P: np.ndarray, D: np.ndarray, p: np.ndarray, d: np.ndarray, R: float):
+    """:func:`radial_and_entry_cos` and :func:`facing` ``(n,)`` (``n . u`` at each point's foot), in blocks.
+
+    On the fast path the facing comes from the same pass, ``(u a_1 + v a_2) / rho`` in the local basis (the
+    rays' components the range kernel leaves in the workspace): :func:`facing` to rounding.
+    """
+    if not fastpath.fast():
+        radial, cos = cylinder_residuals(P, None, p, d, R)[0], cylinder_residuals(P, D, p, d, R)[1]
+        return radial, cos, facing_blocks(P, D, p, d)
+    n = len(P)
+    radial, cos, face = np.empty(n), np.empty(n), np.empty(n)
+    basis = perp_basis(d)
+    for a in range(0, n, CHUNK):
+        b = min(a + CHUNK, n)
+        _, c, _ = _residual_rows(P[a:b], D[a:b], p, d, R, basis)
+        cos[a:b] = c
+        W = _workspace(b - a)
+        # W[0:2]: the points' u, v; W[3:5]: the rays' (untouched by the rest of the range kernel)
+        rho, tmp, f = radial[a:b], W[12], face[a:b]
+        np.multiply(W[0], W[0], out=rho)
+        np.multiply(W[1], W[1], out=tmp)
+        rho += tmp
+        np.sqrt(rho, out=rho)
+        np.multiply(W[0], W[3], out=f)
+        np.multiply(W[1], W[4], out=tmp)
+        f += tmp
+        np.maximum(rho, 1e-300, out=tmp)
+        f /= tmp
+        rho -= R
+    return radial, cos, face
+
+
+def staged_normal_equations(
+    P: np.ndarray, D: np.ndarray | None, w: np.ndarray | None, p, d, R: float, *, keep_rows: bool = False
+):
+    """``(cost, finish)``: the cost of :func:`normal_equations` now, ``finish()`` its whole tuple.
+
+    A trial step of Levenberg-Marquardt that does not lower the cost needs no Jacobian: on the fast path
+    with one block the residuals stay in the workspace and ``finish`` derives ``J^T W J`` and ``J^T W r``
+    from them (the same operations as :func:`normal_equations`: the same figures, bit for bit). ``finish``
+    must run before any other evaluation of this thread's workspace. With ``keep_rows`` ``finish`` returns a
+    fifth item, copies of the unweighted residuals ``(n,)`` and ``J^T`` ``(5, n)`` for
+    :func:`weighted_normal_equations` (``None`` off the fast path or for several blocks).
+    """
+    n = len(P)
+    if not fastpath.fast() or n > CHUNK:
+        out = normal_equations(P, D, w, p, d, R)
+        return out[0], (lambda: (*out, None)) if keep_rows else (lambda: out)
+    basis = perp_basis(d)
+    r, _, miss = _residual_rows(P, D, p, d, R, basis)
+    r_u = r.copy() if keep_rows else None
+    sw = None
+    if w is not None:
+        sw = _workspace(n)[19]
+        np.sqrt(w, out=sw)
+        r *= sw
+    cost = 0.0 + float(r @ r)
+
+    def finish():
+        J = _jacobian_rows(n, D is None, miss)
+        J_u = J.copy() if keep_rows else None
+        if sw is not None:
+            J *= sw
+        out = (cost, np.zeros((5, 5)) + J @ J.T, np.zeros(5) + J @ r, basis)
+        return (*out, (r_u, J_u)) if keep_rows else out
+
+    return cost, finish
+
+
+def weighted_normal_equations(r: np.ndarray, JT: np.ndarray, w: np.ndarray | None, basis):
+    """:func:`normal_equations` from the unweighted residuals ``(n,)`` and ``J^T`` ``(5, n)`` of one block.
+
+    The same operations as its fast path (the same figures, bit for bit): new weights on rows already evaluated.
+    """
+    if w is not None:
+        sw = np.sqrt(w)
+        r, JT = r * sw, JT * sw
+    return 0.0 + float(r @ r), np.zeros((5, 5)) + JT @ JT.T, np.zeros(5) + JT @ r, basis
 
 
 def facing_blocks(points: np.ndarray, rays: np.ndarray, p: np.ndarray, d: np.ndarray) -> np.ndarray:

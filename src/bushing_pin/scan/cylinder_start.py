@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from bushing_pin.order_statistics import partition_quantile
 from bushing_pin.scan.cylinder_init import SCORE_QUANTILE
 from bushing_pin.scan.cylinder_lm import Lm, normalised_range, robust_scale
 from bushing_pin.scan.cylinder_model import cylinder_residuals
@@ -34,10 +35,10 @@ def robust_phase(sub: np.ndarray, start: Start, centroid, extent, floor) -> tupl
     """IRLS on the Cauchy loss (one damped step per reweighting) from ``start``; ``(p, d, R, iterations)``."""
     p, d, R = start
     p = p + ((centroid - p) @ d) * d
-    lm = Lm(sub, None, None, centroid, max(R, extent))
+    lm = Lm(sub, None, None, centroid, max(R, extent), keep_rows=True)
     iterations = 0
     for _ in range(ROBUST_ROUNDS):
-        res, _ = cylinder_residuals(sub, None, p, d, R)
+        res = lm.residuals(p, d, R)
         med, s = robust_scale(res, floor)
         lm.w = 1.0 / (1.0 + ((res - med) / (2.385 * s)) ** 2)
         p_old, d_old, R_old = p, d, R
@@ -76,7 +77,7 @@ def refine_starts(
         iterations += it
         if not (np.isfinite(R) and 0 < R <= 1e3 * extent):
             continue
-        score = float(np.quantile(np.abs(cylinder_residuals(sub, None, p, d, R)[0]), SCORE_QUANTILE))
+        score = float(partition_quantile(np.abs(cylinder_residuals(sub, None, p, d, R)[0]), SCORE_QUANTILE))
         if best is None or score < best[0]:
             best = (score, p, d, R)
     if best is None:
@@ -100,4 +101,4 @@ def hint_cost(pts, dirs, inner, p, d, R, k: float, noise: float) -> float:
         z = normalised_range(pts[keep], dirs[keep], p, d, R, k)
     if len(z) == 0:
         return float("inf")
-    return float(np.quantile(np.abs(z), SCORE_QUANTILE)) / (NOISE_QUANTILE * noise)
+    return float(partition_quantile(np.abs(z), SCORE_QUANTILE)) / (NOISE_QUANTILE * noise)

@@ -228,8 +228,9 @@ def take_profiles(
     bushing: Bushing,
     settings: ProfilerSettings,
     rng: np.random.Generator,
-) -> tuple[np.ndarray, Profile]:
-    """:func:`take_profile` at every scanner placement at once: ``(profile index (k,), the returns)``.
+    min_hits: float = 0.0,
+) -> tuple[np.ndarray, Profile, np.ndarray]:
+    """:func:`take_profile` at every scanner placement at once: ``(profile index (k,), the returns, hits)``.
 
     The same returns as calling :func:`take_profile` placement after placement with ``rng``: the
     generator's draws are taken in that order (noise, then dropout, per profile). The geometry of
@@ -244,10 +245,12 @@ def take_profiles(
         bushing: the scanned bushing.
         settings: profiler parameters.
         rng: random generator for noise and dropout.
+        min_hits: only the returns of profiles with at least this many are built (the others' are counted in
+            ``hits`` and dropped: a sweep's ineffective profiles); 0 keeps every return.
 
     Returns:
-        ``(profile, returns)``: the ``(k,)`` profile index of every return and one :class:`Profile`
-        holding the returns of all profiles, profile after profile.
+        ``(profile, returns, hits)``: the ``(k,)`` profile index of every return kept, one :class:`Profile`
+        holding them, profile after profile, and the ``(P,)`` returns of every profile.
     """
     R = np.asarray(rotations, dtype=float)
     o = np.asarray(translations, dtype=float)
@@ -284,6 +287,9 @@ def take_profiles(
             keep[k * n : (k + 1) * n] &= rng.random(n) >= settings.dropout
     else:  # the noise of profile after profile: one draw of the same stream
         noise = rng.standard_normal(P * n) if settings.sigma > 0 else np.zeros(P * n)
+    hits = keep.reshape(P, n).sum(axis=1)
+    if min_hits > 0:  # the returns of the profiles with too few are never built
+        keep.reshape(P, n)[hits < min_hits] = False
     idx = np.flatnonzero(keep)
     profile, ray = idx // n, idx % n
     RT = R.transpose(0, 2, 1)  # the returns' rays in the base frame: the fan lies in the scanner's x-z plane
@@ -307,7 +313,7 @@ def take_profiles(
         surface=np.where(cyl, SURFACE_CYLINDER, SURFACE_CAP),
         cos_incidence=cos_inc,
     )
-    return profile, returns
+    return profile, returns, hits
 
 
 def add_outliers(

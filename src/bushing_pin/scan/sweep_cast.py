@@ -49,30 +49,31 @@ def cast_at_once(
     poses = np.empty((P, 4, 4))
     Rt, pt = np.empty((P, 3, 3)), np.empty((P, 3))  # the true scanner placements
     Rm, pm = np.empty((P, 3, 3)), np.empty((P, 3))  # true world -> model world, per station
-    for k, q in enumerate(Q):
-        oMs = arm.frame_placement(q, scanner)
+    # private Pinocchio workspaces (the rows of Q are validated joints): Manipulator.frame_placement's numbers
+    kin, fid = arm.kinematics(), arm.frame_id(scanner)
+    true_kin, true_fid = (truth.kinematics(), truth.frame_id(scanner)) if truth is not None else (kin, fid)
+    for k, q in enumerate(np.asarray(Q, dtype=float)):
+        oMs = kin.placement(q, fid)  # a reference into kin's data until its next call
         poses[k] = oMs.homogeneous
-        true_oMs = truth.frame_placement(q, scanner) if truth is not None else oMs
+        true_oMs = true_kin.placement(q, true_fid) if truth is not None else oMs
         Rt[k], pt[k] = true_oMs.rotation, true_oMs.translation
         if truth is not None:
             mMt = oMs * true_oMs.inverse()
             Rm[k], pm[k] = mMt.rotation, mMt.translation
-    profile, r = take_profiles(Rt, pt, bushing, settings, gen)
-    hits = np.bincount(profile, minlength=P)
+    # the returns of the effective profiles only (the others are counted in hits)
+    profile, r, hits = take_profiles(Rt, pt, bushing, settings, gen, min_hits=min_fraction * settings.n_points)
     effective = hits >= min_fraction * settings.n_points
-    kept = effective[profile]
-    profile = profile[kept]
-    points, directions = r.points[kept], r.directions[kept]
+    points, directions = r.points, r.directions
     if truth is not None:  # ranges along the scanner's rays, expressed through the model's placement
         points = np.einsum("kij,kj->ki", Rm[profile], points) + pm[profile]
         directions = np.einsum("kij,kj->ki", Rm[profile], directions)
     return {
         "points": points,
-        "true_points": points - (r.ranges[kept] - r.true_ranges[kept])[:, None] * directions,
+        "true_points": points - (r.ranges - r.true_ranges)[:, None] * directions,
         "profile": profile,
-        "ray_index": r.ray_index[kept],
+        "ray_index": r.ray_index,
         "directions": directions,
-        "surface": r.surface[kept],
+        "surface": r.surface,
         "poses": poses,
         "hits": hits,
         "effective": effective,

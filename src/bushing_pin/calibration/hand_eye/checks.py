@@ -20,6 +20,7 @@ from typing import TypeVar
 import numpy as np
 
 from bushing_pin import verdict
+from bushing_pin.order_statistics import partition_median
 
 ESTIMATOR = "hand-eye"
 #: Noise figure slack of the variance-factor check: the stated noise may be off by 5x either way.
@@ -109,7 +110,7 @@ def select_at_solution(
     state = solve(kept)
     for rounds in range(1, max_rounds + 1):
         r, cos = evaluate(state)
-        scale = max(1.4826 * float(np.median(np.abs(r[kept]))), 1e-300)
+        scale = max(1.4826 * partition_median(np.abs(r[kept])), 1e-300)
         grazing = cos < min_cos if cos is not None else np.zeros(len(r), dtype=bool)
         outlier = ~np.isfinite(r) | (np.abs(r) > threshold * scale)
         new = ~grazing & ~outlier

@@ -16,18 +16,26 @@ The same quantities as :class:`~bushing_pin.calibration.hand_eye.measurement.Ran
   profile's ``J_k^T J_k`` and ``J_k^T f_k`` without forming the rows. A return's row is ``T_k v_i`` with
   ``v_i = [a, b u_i]`` (``a = 1 / (r nu)``, ``b = t a``: ``w = a m'_k + b u``, ``t (u x w) = b (u x m'_k)``)
   and ``T_k`` ``(9, 4)`` per profile, so the sums are ``T_k V_k T_k^T``, ``V_k`` the Gram matrix of
-  ``[v_i; f_i]`` over the profile's block (one small product per profile; a fan in the scanner's x-z plane
-  has ``u_y = 0`` and one row less);
+  ``[v_i; f_i]`` over the profile's block (each product of two rows summed over every block at once,
+  :func:`numpy.add.reduceat`; a fan in the scanner's x-z plane has ``u_y = 0`` and one row less);
 * the per-profile values reach the returns by :func:`numpy.repeat` of the profiles' counts (sorted) or a
   gather. A subset slices the per-return arrays (contiguous copies), it does not rebuild them.
 """
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pinocchio as pin
 
 from bushing_pin.calibration.hand_eye.artefact import MIN_COS, SphereArtefact
+
+
+@functools.cache
+def _pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The upper triangle's ``(rows, columns)`` of an ``(n, n)`` matrix (:func:`numpy.triu_indices`, kept)."""
+    return np.triu_indices(n)
 
 
 class SphereKernel:
@@ -69,7 +77,6 @@ class SphereKernel:
         self._order = None if self.sorted else np.argsort(profile, kind="stable")
         self._blocks = np.concatenate([[0], np.cumsum(counts)])
         self._present = np.flatnonzero(counts > 0)
-        self._slices = [slice(int(self._blocks[k]), int(self._blocks[k + 1])) for k in self._present]
         self.Rg: np.ndarray | None = None
         if not self.sorted:
             self.Rg = (
@@ -88,8 +95,9 @@ class SphereKernel:
 
     def subset(self, keep: np.ndarray) -> SphereKernel:
         """The kernel of some of its returns (``keep``: mask or indices; the gathered arrays sliced, not rebuilt)."""
-        rows = np.flatnonzero(keep) if np.asarray(keep).dtype == bool else np.asarray(keep, dtype=int)
-        return SphereKernel(
+        mask = np.asarray(keep).dtype == bool
+        rows = np.flatnonzero(keep) if mask else np.asarray(keep, dtype=int)
+        out = SphereKernel(
             self.R,
             self.p,
             None,
@@ -99,12 +107,21 @@ class SphereKernel:
                 np.take(self.u, rows, axis=1),
                 None if self.Rg is None else np.take(self.Rg, rows, axis=1),
                 self.uu[rows],
-                bool(self.sorted and (len(rows) == 0 or np.all(np.diff(rows) > 0))),
+                bool(self.sorted and (mask or len(rows) == 0 or np.all(np.diff(rows) > 0))),  # a mask keeps the order
             ),
         )
+        if self._xc is not None:  # the ranges at the last x, sliced: what the subset would compute, element by element
+            t, b, hit, ER, mp = self._core_state
+            sub = None if hit is None else hit[rows]
+            sub = None if sub is None or sub.all() else sub
+            out._xc, out._core_state = self._xc, (t[rows], b[rows], sub, ER, mp)
+            if self._incidence is not None:
+                cos, rho = self._incidence
+                out._incidence = (cos[rows], self.sphere.radius if sub is None or isinstance(rho, float) else rho[rows])
+        return out
 
     def _core(self, x: np.ndarray) -> tuple:
-        """``(t (K,), b (K,), m' (3, K), hit (K,) or None: all hit, E_R (3, 3), m'_k (P, 3))`` at ``x`` (cached).
+        """``(t (K,), b (K,), hit (K,) or None: all hit, E_R (3, 3), m'_k (P, 3))`` at ``x`` (cached).
 
         Only what a range needs (the residual of a trial step); the incidence and the Jacobian's terms follow
         from it (:meth:`state`, :meth:`normal`).
@@ -117,8 +134,7 @@ class SphereKernel:
         centre = self.sphere.centre + np.asarray(x[6:], dtype=float)
         cs = np.einsum("pji,pj->pi", self.R, centre - self.p)  # the centre in each profile's scanner frame
         mp = (Et - cs) @ ER  # (P, 3): E_R^T (E_t - cs_k), the ray origin relative to the centre, corrected frame
-        mk = self._per_return(np.ascontiguousarray(mp.T))  # (3, K)
-        b = np.einsum("ij,ij->j", self.u, mk)
+        b = self._along(mp)
         radius = self.sphere.radius
         t = b * b
         t -= self._per_return(np.einsum("pi,pi->p", mp, mp) - radius**2)  # the discriminant
@@ -130,19 +146,19 @@ class SphereKernel:
             hit = None if every else t > 0
         if hit is not None:
             t = np.where(hit, t, -b)  # a miss: the closest approach
-        self._xc, self._core_state = key, (t, b, mk, hit, ER, mp)
+        self._xc, self._core_state = key, (t, b, hit, ER, mp)
         self._incidence = None
         return self._core_state
 
     def _cos(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray | float]:
         """``(cos (K,), rho (K,) or the radius)`` at ``x``: the signed incidence and the normal's length."""
-        t, b, mk, hit, _, _ = self._core(x)
+        t, b, hit, _, mp = self._core(x)
         if self._incidence is not None:
             return self._incidence
         radius = self.sphere.radius
         rho: np.ndarray | float = radius
         if hit is not None:
-            q = mk + t * self.u
+            q = self._per_return(np.ascontiguousarray(mp.T)) + t * self.u
             rho = np.where(hit, radius, np.maximum(np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2]), 1e-300))
         cos = t * self.uu
         cos += b
@@ -158,11 +174,22 @@ class SphereKernel:
         """
         if self._x is not None and np.array_equal(x, self._x):
             return self._state
-        t, _, mk, _, ER, _ = self._core(x)
+        t, _, _, ER, mp = self._core(x)
         cos, rho = self._cos(x)
-        q = mk + t * self.u
+        q = self._per_return(np.ascontiguousarray(mp.T)) + t * self.u
         self._x, self._state = x.copy(), (t, q, np.broadcast_to(rho, t.shape), cos, ER)
         return self._state
+
+    def _along(self, mp: np.ndarray) -> np.ndarray:
+        """``(K,)`` ``b = u_i . m'_k``: each ray along its profile's ``m'_k`` (``mp`` ``(P, 3)``).
+
+        A planar fan's ``u_y = 0`` term is left out (it adds zeros); the ``(3, K)`` ``m'`` is not formed.
+        """
+        rows = (0, 2) if len(self._cols) == 3 else (0, 1, 2)
+        b = self.u[rows[0]] * self._per_return(mp[:, rows[0]])
+        for i in rows[1:]:
+            b += self.u[i] * self._per_return(mp[:, i])
+        return b
 
     def _per_return(self, a: np.ndarray) -> np.ndarray:
         """``(..., K)`` the per-profile values ``a`` ``(..., P)`` at every return."""
@@ -211,21 +238,21 @@ class SphereKernel:
         ``J`` is :meth:`jacobian_t` transposed (the ranges' derivative, m per m or rad), ``f`` ``(K,)`` any
         weights of the returns (the solver's residuals). The rows are never formed: a return's row is
         ``T_k v_i``, ``v_i = [a, b u_i]`` (``a = 1 / (rho nu)``, ``b = t a``; module docstring: ``w = a m'_k + b u``,
-        ``t (u x w) = b (u x m'_k)``) and ``T_k`` ``(9, 4)`` per profile, so the sums are ``T_k V_k T_k^T`` with
-        ``V_k`` the ``(5, 5)`` Gram matrix of ``[v_i; f_i]`` over the profile (``(4, 4)`` for a fan in the
-        scanner's x-z plane, ``u_y = 0``: every profiler here). Cached per ``(x, f)``.
+        ``t (u x w) = b (u x m'_k)``) and ``T_k`` ``(9, 4)`` per profile, so the sums are ``T_k V_k T_k^T`` and
+        ``T_k (V_k f_k)`` with ``V_k`` the ``(4, 4)`` Gram matrix of the ``v_i`` over the profile (``(3, 3)`` for
+        a fan in the scanner's x-z plane, ``u_y = 0``: every profiler here). Cached per ``(x, f)``.
         """
         key, fkey = np.asarray(x, dtype=float).tobytes(), np.asarray(f, dtype=float).tobytes()
         if key == self._xn and fkey == self._fn:
             return self._normal
-        t, _, _, _, ER, mp = self._core(x)
+        t, _, _, ER, mp = self._core(x)
         cos, rho = self._cos(x)
         nu = np.abs(cos)  # the incidence bounded at MIN_COS, its sign kept
         np.maximum(nu, MIN_COS, out=nu)
         np.copysign(nu, cos, out=nu)
         cols = self._cols
         m = len(cols)
-        Z = np.empty((m + 1, len(t)))
+        Z = np.empty((m, len(t)))
         if isinstance(rho, float):
             np.divide(1.0 / rho, nu, out=Z[0])  # a = 1 / (rho nu)
         else:
@@ -235,31 +262,56 @@ class SphereKernel:
             np.multiply(self.u, t * Z[0], out=Z[1:4])  # b u = t a u
         else:
             np.multiply(self.u[0::2], t * Z[0], out=Z[1:3])
-        Z[m] = f
         if self._order is not None:
-            Z = Z[:, self._order]
+            Z, f = Z[:, self._order], np.asarray(f)[self._order]
         present = self._present
-        V = np.empty((len(present), m + 1, m + 1))
-        for i, s in enumerate(self._slices):
-            z = Z[:, s]
-            np.matmul(z, z.T, out=V[i])
+        V, v = self._gram(Z, f)
         T = self._transform(x, ER, mp[present], self.R[present])[:, :, cols]
-        TV = T @ V[:, :m, :m]
-        H = TV @ T.transpose(0, 2, 1)
-        g = (T @ V[:, :m, m:])[:, :, 0]
+        H = (T @ V) @ T.transpose(0, 2, 1)
+        g = (T @ v[:, :, None])[:, :, 0]
         self._xn, self._fn, self._normal = key, fkey, (present, H, g)
         return self._normal
 
+    def _gram(self, Z: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(Z_k Z_k^T (m, n, n), Z_k f_k (m, n))`` over each present profile's block (returns in profile order).
+
+        ``Z`` ``(n, K)``, ``f`` ``(K,)``. The ``n (n + 1) / 2 + n`` distinct products of rows, each summed over
+        the blocks at once (:func:`numpy.add.reduceat`): a few passes over ``K`` instead of a small product per
+        profile.
+        """
+        n, P = len(Z), len(self._present)
+        V, v = np.empty((P, n, n)), np.empty((P, n))
+        if not P:
+            return V, v
+        iu, ju = _pairs(n)
+        prod = np.empty((len(iu) + n, Z.shape[1]))
+        for c, (i, j) in enumerate(zip(iu, ju, strict=True)):
+            np.multiply(Z[i], Z[j], out=prod[c])
+        np.multiply(Z, f, out=prod[len(iu) :])
+        sums = np.add.reduceat(prod, self._blocks[self._present], axis=1).T  # blocks of absent profiles are empty
+        V[:, iu, ju] = sums[:, : len(iu)]
+        V[:, ju, iu] = sums[:, : len(iu)]
+        v[:] = sums[:, len(iu) :]
+        return V, v
+
     @staticmethod
     def _transform(x: np.ndarray, ER: np.ndarray, mp: np.ndarray, R: np.ndarray) -> np.ndarray:
-        """``(m, 9, 4)`` ``T_k``: a return's Jacobian row from ``[a, b u]`` (:meth:`normal`) at profiles ``m'_k``."""
-        L = np.zeros((len(mp), 6, 4))  # [w; u x (t w)] = L_k [a; b u]: w = a m' + b u, b u x m' = -[m']x (b u)
-        L[:, 0:3, 0] = mp
-        L[:, 0, 1] = L[:, 1, 2] = L[:, 2, 3] = 1.0
-        L[:, 3, 2], L[:, 3, 3] = mp[:, 2], -mp[:, 1]
-        L[:, 4, 1], L[:, 4, 3] = -mp[:, 2], mp[:, 0]
-        L[:, 5, 1], L[:, 5, 2] = mp[:, 1], -mp[:, 0]
+        """``(m, 9, 4)`` ``T_k``: a return's Jacobian row from ``[a, b u]`` (:meth:`normal`) at profiles ``m'_k``.
+
+        ``[w; u x (t w)] = L_k [a; b u]`` with ``L_k = [[m'_k, I], [0, -[m'_k]x]]`` (``w = a m' + b u``,
+        ``b u x m' = -[m']x (b u)``); the scanner rows are ``-Jexp6^T L_k = [-A m'_k, B [m'_k]x - A]`` with
+        ``Jexp6^T = [A, B]`` (a row ``b_i`` of ``B`` gives ``b_i^T [m']x = (b_i x m')^T``), the centre's rows
+        ``R_k E_R [m'_k, I]`` (``dt/dc = R_k E_R w``).
+        """
+        JT = np.array(pin.Jexp6(pin.Motion(x[:6]))).T
+        A, B = JT[:, :3], JT[:, 3:]
+        m0, m1, m2 = mp[:, 0, None], mp[:, 1, None], mp[:, 2, None]  # (m, 1): against the rows of B
         T = np.empty((len(mp), 9, 4))
-        T[:, :6] = -(np.array(pin.Jexp6(pin.Motion(x[:6]))).T @ L)
-        T[:, 6:] = (R @ ER) @ L[:, :3]  # dt/dc = R_k E_R w
+        T[:, :6, 0] = -(mp @ A.T)
+        T[:, :6, 1] = B[:, 1] * m2 - B[:, 2] * m1 - A[:, 0]
+        T[:, :6, 2] = B[:, 2] * m0 - B[:, 0] * m2 - A[:, 1]
+        T[:, :6, 3] = B[:, 0] * m1 - B[:, 1] * m0 - A[:, 2]
+        M = R @ ER
+        T[:, 6:, 0] = np.einsum("pij,pj->pi", M, mp)
+        T[:, 6:, 1:] = M
         return T

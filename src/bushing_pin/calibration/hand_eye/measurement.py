@@ -67,12 +67,13 @@ class ArtefactScan:
             raise InvalidParameter(f"profile indices must be in [0, {len(Q) - 1}], got {prof.min()}..{prof.max()}")
         if not (np.all(np.isfinite(rng)) and np.all(rng > 0) and np.all(np.isfinite(rays))):
             raise InvalidParameter("ranges must be finite and > 0 (m), rays finite")
-        norms = np.linalg.norm(rays, axis=1)
+        norms = np.sqrt(np.einsum("ij,ij->i", rays, rays))
         if np.any(norms < 1e-12):
             raise InvalidParameter(f"ray {int(np.argmin(norms))} is zero; rays must be directions")
         object.__setattr__(self, "Q", Q)
         object.__setattr__(self, "profile", prof)
-        object.__setattr__(self, "rays", rays / norms[:, None])
+        # unit rays (a simulated fan's, mostly) are kept as they are: dividing by 1.0 changes nothing
+        object.__setattr__(self, "rays", rays if np.all(norms == 1.0) else rays / norms[:, None])
         object.__setattr__(self, "ranges", rng)
         object.__setattr__(self, "station", np.asarray(self.station, dtype=int).reshape(len(Q)))
 
@@ -141,7 +142,9 @@ def simulate_artefact_scan(
     else:  # the profiles' noise drawn one after the other: one call draws the same numbers
         noise = gen.standard_normal(len(t)) * settings.sigma
     idx = np.flatnonzero(keep)
-    return ArtefactScan(scanner, Q, station, idx // n, rays_s[idx % n], t[idx] + noise[idx], t[idx])
+    profile, ray = np.divmod(idx, n)
+    exact = t[idx]
+    return ArtefactScan(scanner, Q, station, profile, rays_s[ray], exact + noise[idx], exact)
 
 
 def _sphere_ranges(R: np.ndarray, p: np.ndarray, rays: np.ndarray, sphere: SphereArtefact) -> np.ndarray:

@@ -3,9 +3,16 @@
 Two arithmetics of the same iteration: the reference one stacks the ``(n, 9)`` Jacobian and forms
 ``J^T J``; the fast one (default, :mod:`bushing_pin.fastpath`) forms the normal equations of the range rows
 per profile without the rows (:meth:`~bushing_pin.calibration.hand_eye.kernel.SphereKernel.normal`), adds
-the prior rows' and evaluates the scanner origin's prior rows once per ``x``. Same steps, same stopping rule;
-the iterates agree to rounding (the normal matrices to ~1e-14 relative). What the fit reports (covariance,
-identifiability, leave-one-out) is computed from the :class:`NormalEquations` at the solution.
+the prior rows' and evaluates the scanner origin's prior rows once per ``x``. The normal matrices agree to
+rounding (~1e-14 relative). What the fit reports (covariance, identifiability, leave-one-out) is computed
+from the :class:`NormalEquations` at the solution.
+
+The fast path also stops as MINPACK does (:func:`solve_ranges`): on any trial step, accepted or not, whose
+predicted and actual cost changes are below the tolerance; and over consecutive rejections the damping
+grows faster (x4, x8, x16, ...). The reference schedule (x4 per rejection, the tests on accepted steps
+only) crawls where the cost is flat to rounding or where the bounded-incidence Jacobian no longer points
+downhill: 20-45 evaluations that move the parameters by less than the tolerance. Both reach the same
+minimum to the stopping tolerance (measured: the placements agree to ~3e-10 m, a trial's hooks to ~1e-10 m).
 """
 
 from __future__ import annotations
@@ -70,10 +77,12 @@ def solve_ranges(
     """Levenberg-Marquardt over ``x[free]`` on the whitened range residuals and the prior rows.
 
     Marquardt's scaling (the normal matrix's diagonal), the damping divided by 3 after a step that lowers
-    the cost and multiplied by 4 until one does; stopping rule (MINPACK's, at ``options.tol``): the step
-    below ``tol`` of the parameters' scale and the relative cost change below ``tol``, or the relative
-    gradient below ``tol``. A 9-parameter problem with a start within millimetres converges in 3-5
-    Gauss-Newton-like steps; each needs one Jacobian.
+    the cost and multiplied by 4 until one does (fast path: by 4, 8, 16, ... over consecutive rejections);
+    stopping rule (MINPACK's, at ``options.tol``): the step below ``tol`` of the parameters' scale, or the
+    relative cost change below ``tol`` (with the damping back to ``1e-3``; fast path: or with the predicted
+    change below ``tol`` too, on a rejected step as well), or the relative gradient below ``tol``. A
+    9-parameter problem with a start within millimetres converges in 3-5 Gauss-Newton-like steps; each
+    needs one Jacobian.
 
     ``options`` has ``sigma`` (m), ``max_nfev`` and ``tol``
     (:class:`~bushing_pin.calibration.hand_eye.joints.HandEyeOptions`);
@@ -90,6 +99,8 @@ def solve_ranges(
     residual, normal, at_solution = rows(ranges, measured, Linv, Jp, sigma, extra)
     every = bool(np.all(free))
 
+    eager = fastpath.fast()  # the damping schedule and the stopping tests of MINPACK's kind (docstring)
+    tol = options.tol
     x = x0.copy()
     r = residual(x)
     cost = float(r @ r)
@@ -99,9 +110,10 @@ def solve_ranges(
     while nfev < options.max_nfev:
         A, g = (A9, g9) if every else (A9[np.ix_(free, free)], g9[free])
         d = np.maximum(A.diagonal(), 1e-300)
-        if np.max(np.abs(g) / np.sqrt(d * max(cost, 1e-300))) <= options.tol:
+        if np.max(np.abs(g) / np.sqrt(d * max(cost, 1e-300))) <= tol:
             message, converged = "relative gradient below tol", True
             break
+        grow, negligible = 4.0, False
         while nfev < options.max_nfev:
             step = -np.linalg.solve(A + lam * np.diag(d), g)
             trial = x.copy()
@@ -111,18 +123,47 @@ def solve_ranges(
             cost2 = float(r2 @ r2)
             if cost2 <= cost:
                 break
-            lam *= 4.0
+            if eager and _negligible(step, A, lam * d, cost, cost2, tol, tol * scale[free] + 1e-15):
+                negligible = True
+                break
+            lam *= grow
+            grow *= 2.0 if eager else 1.0
         else:
             break
-        small = np.all(np.abs(step) <= options.tol * scale[free] + 1e-15)
-        flat = cost - cost2 <= options.tol * cost
-        x, r, cost = trial, r2, cost2
+        if negligible:  # no step of the model lowers the cost by more than tol: x is the minimum to tol
+            message, converged = "predicted and actual cost change below tol", True
+            break
+        small = np.all(np.abs(step) <= tol * scale[free] + 1e-15)
+        flat = cost - cost2 <= tol * cost
+        predicted = _predicted(step, A, lam * d) if eager else np.inf
+        x, r, cost_before, cost = trial, r2, cost, cost2
         lam = max(lam / 3.0, 1e-12)
         A9, g9 = normal(x, r)
-        if small or (flat and lam <= 1e-3):
+        if small or (flat and (lam <= 1e-3 or predicted <= tol * cost_before)):
             message, converged = "step and cost change below tol", True
             break
     return Solution(r, nfev, converged, message), x, at_solution(x, r, A9, g9)
+
+
+def _predicted(step: np.ndarray, A: np.ndarray, damping: np.ndarray) -> float:
+    """The cost decrease the damped Gauss-Newton model predicts for ``step``: ``s^T A s + 2 s^T diag(damping) s``.
+
+    With ``s = -(A + D)^-1 g`` the model's ``-(2 g^T s + s^T A s)`` is this (``A = J^T J``, ``g = J^T f``).
+    """
+    return float(step @ (A @ step) + 2.0 * (step * damping) @ step)
+
+
+def _negligible(
+    step: np.ndarray, A: np.ndarray, damping: np.ndarray, cost: float, cost2: float, tol: float, floor: np.ndarray
+) -> bool:
+    """Whether a rejected step shows the start to be the minimum to ``tol`` (MINPACK's tests on any trial step).
+
+    Either the step is below ``floor`` (the parameters' tolerance) or the model predicts, and the cost shows,
+    a change below ``tol`` of the cost: a smaller step cannot lower the cost by more.
+    """
+    if np.all(np.abs(step) <= floor):
+        return True
+    return cost2 - cost <= tol * cost and _predicted(step, A, damping) <= tol * cost
 
 
 def _reference_rows(ranges: RangeModel, measured, Linv, Jp, sigma, extra):

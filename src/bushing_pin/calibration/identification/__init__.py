@@ -43,7 +43,7 @@ from bushing_pin.calibration.identification.selection import (
     select_model,
 )
 from bushing_pin.calibration.identification.selection_text import pose_study_text
-from bushing_pin.calibration.identification.session_checks import shared_marker_check, single_frame_check
+from bushing_pin.calibration.identification.session_checks import refit_columns, shared_marker_check, single_frame_check
 from bushing_pin.calibration.identification.session_summary import session_report
 from bushing_pin.calibration.identification.sessions import (
     SessionFrames,
@@ -127,6 +127,7 @@ __all__ = [
     "pose_study_text",
     "rank_report",
     "refine_sessions",
+    "refit_columns",
     "register_sessions",
     "relabel",
     "residuals",

@@ -28,7 +28,8 @@ from bushing_pin import verdict
 from bushing_pin.calibration.identification.campaign import Campaign
 from bushing_pin.calibration.identification.chain import Chain
 from bushing_pin.calibration.identification.fit_checks import ESTIMATOR
-from bushing_pin.calibration.identification.residuals import marker_rows, residuals
+from bushing_pin.calibration.identification.params import ParameterLayout
+from bushing_pin.calibration.identification.residuals import Noise, marker_rows, residuals
 from bushing_pin.calibration.identification.result import CalibrationResult
 from bushing_pin.calibration.identification.sessions import SessionFrames, Sessions, session_x
 
@@ -129,11 +130,30 @@ def single_frame_check(chain: Chain, campaign: Campaign, lines: tuple[int, ...] 
     return verdict.Check(name, gain, MAX_SPLIT_GAIN, bool(np.isfinite(gain) and gain <= MAX_SPLIT_GAIN), why)
 
 
-def _refit(
-    chain: Chain, result: CalibrationResult, x: np.ndarray, part: Campaign, cols: np.ndarray
+def refit_columns(
+    chain: Chain,
+    layout: ParameterLayout,
+    noise: Noise,
+    x: np.ndarray,
+    part: Campaign,
+    cols: np.ndarray,
+    *,
+    tol: float = 1e-12,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``(weighted residuals, x)`` of ``part`` with the columns ``cols`` of ``x`` re-fitted (the joints held)."""
-    layout, noise = result.layout, result.noise
+    """Re-fit some parameters to a part of a campaign, the others held (Levenberg-Marquardt).
+
+    Args:
+        chain: the kinematic chain.
+        layout: the parameter layout ``x`` is in.
+        noise: the measurement noise that weights the residuals.
+        x: ``(P,)`` parameter vector (SI: m, rad); the start and the held values.
+        part: the observations fitted.
+        cols: indices into ``x`` of the parameters fitted.
+        tol: MINPACK's relative tolerances on cost, step and gradient.
+
+    Returns:
+        ``(weighted residuals, x)`` at the solution: ``(R,)`` dimensionless and ``(P,)``.
+    """
 
     def full(v: np.ndarray) -> np.ndarray:
         out = x.copy()
@@ -146,17 +166,15 @@ def _refit(
     def jac(v: np.ndarray) -> np.ndarray:
         return residuals(chain, layout, full(v), part, noise)[1][:, cols]
 
-    res = least_squares(
-        fun,
-        x[cols],
-        jac=jac,
-        method="lm",
-        x_scale="jac",
-        ftol=1e-10,
-        xtol=1e-10,
-        gtol=1e-10,
-    )
+    res = least_squares(fun, x[cols], jac=jac, method="lm", x_scale="jac", ftol=tol, xtol=tol, gtol=tol)
     return res.fun, full(res.x)
+
+
+def _refit(
+    chain: Chain, result: CalibrationResult, x: np.ndarray, part: Campaign, cols: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(weighted residuals, x)`` of ``part`` with the columns ``cols`` of ``x`` re-fitted (the joints held)."""
+    return refit_columns(chain, result.layout, result.noise, x, part, cols, tol=1e-10)
 
 
 def shared_marker_check(
