@@ -134,9 +134,11 @@ def pivoted_columns(M: np.ndarray, limit: int, floor: float = 0.0) -> list[int]:
     """
     W = np.array(M, dtype=float, copy=True)
     rows = W.shape[0]
+    steps = min(limit, W.shape[1], rows)
     chosen: list[int] = []
-    Q = np.zeros((rows, 0))
-    for _ in range(min(limit, W.shape[1], rows)):
+    basis = np.zeros((rows, max(steps, 0)))  # the chosen directions, C order as np.column_stack builds them
+    for j in range(steps):
+        Q = basis[:, :j]
         norms = np.sqrt(np.einsum("ij,ij->j", W, W))
         norms[chosen] = -np.inf
         k = _first_best(norms)
@@ -146,7 +148,7 @@ def pivoted_columns(M: np.ndarray, limit: int, floor: float = 0.0) -> list[int]:
         q = w - Q @ (Q.T @ w)
         q = q - Q @ (Q.T @ q)
         q /= np.sqrt(q.dot(q))  # np.linalg.norm's arithmetic, without its dispatch
-        Q = np.column_stack([Q, q])
+        basis[:, j] = q
         W -= q[:, None] * (q @ W)[None, :]  # np.outer's products, in place
         chosen.append(k)
     return chosen

@@ -288,7 +288,7 @@ def test_hand_eye_predicted_decrease_is_exact_on_a_linear_problem(seed, damping)
     assert _predicted(step, A, D) == pytest.approx(actual, rel=1e-9, abs=1e-11 * (f0 @ f0))
 
 
-@pytest.mark.parametrize("seed", [24, 37])
+@pytest.mark.parametrize("seed", [7, 37])
 def test_hand_eye_stops_without_crawling(prepared, seed):
     """Commissionings whose last hand-eye solve crawls in the reference (flat cost, 17-19 evaluations).
 
@@ -349,3 +349,155 @@ def test_stalled_exact_range_phase_gives_the_budget_answer(prepared, monkeypatch
         else:  # a relative gradient below COST_GTOL (44: 3.5e-8) is no proof of a clamped Jacobian: the budget runs
             assert fit.iterations == budget.iterations
     assert stalled >= 2
+
+
+def test_take_profiles_incidence_from_the_roots() -> None:
+    """The batched cast's incidence cosines (from the quadratic's roots) equal the per-profile normals' to rounding."""
+    from bushing_pin.model import Manipulator
+    from bushing_pin.scan.profiler import take_profile, take_profiles
+    from bushing_pin.scene import Bushing
+
+    arm, bushing = Manipulator.from_urdf(), Bushing()
+    sweep_settings = SweepSettings()
+    Q = _sweep_joints(arm, bushing, sweep_settings)
+    placements = [arm.frame_placement(q, sweep_settings.scanner) for q in Q]
+    R = np.array([m.rotation for m in placements])
+    o = np.array([m.translation for m in placements])
+    prof_settings = ProfilerSettings.paper(sigma=2e-4, incidence_exponent=1.0)
+    _, batch, hits = take_profiles(R, o, bushing, prof_settings, np.random.default_rng(5))
+    gen = np.random.default_rng(5)
+    one = [take_profile(R[k], o[k], bushing, prof_settings, gen) for k in range(len(R))]
+    assert hits.tolist() == [len(p.points) for p in one]
+    assert 0.0 < len(batch.points) == sum(hits)
+    np.testing.assert_allclose(batch.cos_incidence, np.concatenate([p.cos_incidence for p in one]), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(batch.ranges, np.concatenate([p.ranges for p in one]), rtol=0, atol=1e-12)
+
+
+def _sweep_joints(arm, bushing, sweep_settings):
+    """The paper's sweep joints on ``arm`` (``(n_profiles, nq)``)."""
+    from bushing_pin.scan.sweep import sweep_configurations
+
+    return sweep_configurations(arm, scanning_configuration(arm, bushing, sweep_settings), sweep_settings)
+
+
+@given(labels=st.lists(st.integers(0, 40), min_size=1, max_size=200), ordered=st.booleans())
+def test_ranks_of_profiles_equal_unique_inverse(labels: list[int], ordered: bool) -> None:
+    """The group check's profile ranks equal ``np.unique``'s inverse, ascending labels or not."""
+    from bushing_pin.scan.cylinder_checks import _ranks
+
+    x = np.array(sorted(labels) if ordered else labels)
+    np.testing.assert_array_equal(_ranks(x), np.unique(x, return_inverse=True)[1].reshape(-1))
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    u=st.lists(st.floats(0.0, 1.0), min_size=7, max_size=7), w=st.lists(st.floats(-1e5, 1e5), min_size=12, max_size=12)
+)
+def test_compliance_geometry_and_sag_match_reference(prepared, u, w) -> None:
+    """The virtual joints' Jacobians built at once, and the sag without the (12, 12) matrix, against the loops.
+
+    The same products and sums in another order (one Jacobian pass for both hooks, the segments' frames
+    together, ``J (c J^T w)`` for ``(J c J^T) w``): rounding, ~1e-16 relative; 1e-12 relative leaves 1e4.
+    """
+    from bushing_pin.load.stiffness import compliance_geometry
+
+    arm, stiff = prepared.nominal, prepared.stiffness
+    q = arm.lower + np.asarray(u) * (arm.upper - arm.lower)
+    W = np.asarray(w).reshape(2, 6)
+    fast = compliance_geometry(arm, q)
+    fast_sag = stiff.deflection(arm, q, W)
+    with fastpath.reference():
+        ref = compliance_geometry(arm, q)
+        ref_sag = stiff.deflection(arm, q, W)
+    for name in ("joint_jacobian", "segment_jacobians", "segment_lengths", "segment_axes", "segment_tips"):
+        a, b = getattr(fast, name), getattr(ref, name)
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * max(1.0, np.abs(b).max()), err_msg=name)
+    np.testing.assert_allclose(fast_sag, ref_sag, rtol=0, atol=1e-12 * max(np.abs(ref_sag).max(), 1e-300))
+
+
+def test_compliance_geometry_refuses_a_negative_boom_like_the_reference(prepared) -> None:
+    """A boom overhang below zero (outside the limits: ``q`` is not checked against them) is refused on both paths."""
+    from bushing_pin.errors import InvalidParameter
+    from bushing_pin.load.stiffness import compliance_geometry
+
+    arm = prepared.nominal
+    q = arm.neutral().copy()
+    q[arm.joint_index("boom_translation")] = -0.5
+    with pytest.raises(InvalidParameter, match="inner_cylinder has negative length"):
+        compliance_geometry(arm, q)
+    with fastpath.reference(), pytest.raises(InvalidParameter, match="inner_cylinder has negative length"):
+        compliance_geometry(arm, q)
+
+
+def test_origin_prior_matches_reference(commissioned) -> None:
+    """The origin's prior from the campaign (the scanner's axes first, one contraction) against the per-profile sum.
+
+    The same sum in another order: rounding of a ``(3, 3)`` covariance, ~1e-16 relative; 1e-12.
+    """
+    from bushing_pin.budget.commissioning import SCANNER
+    from bushing_pin.calibration.hand_eye.origin import from_calibration
+
+    c, _ = commissioned
+    Q = c.prepared.Q_artefact
+    fast = from_calibration(c.prepared.chain, c.calibration, c.model, Q, SCANNER).covariance
+    with fastpath.reference():
+        ref = from_calibration(c.prepared.chain, c.calibration, c.model, Q, SCANNER).covariance
+    np.testing.assert_allclose(fast, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+    assert np.linalg.eigvalsh(ref).min() > 0
+
+
+@pytest.mark.parametrize("measurement", ["position", "pose", "distance"])
+def test_point_jacobian_is_the_predictions(prepared, measurement) -> None:
+    """The points-only Jacobian (no rotation Jacobian) is ``predict``'s, bit for bit, and the reference's path."""
+    chain = prepared.chain
+    layout = chain.layout(measurement)
+    rng = np.random.default_rng(12)
+    x = rng.normal(size=layout.size) * 1e-2
+    Q = chain.random_configurations(rng, 20)
+    p, J_point = chain.point_jacobian(x, Q, layout)
+    full = chain.predict(x, Q, layout)
+    assert np.array_equal(p, full.p) and np.array_equal(J_point, full.J_point)
+    with fastpath.reference():
+        p_ref, J_ref = chain.point_jacobian(x, Q, layout)
+    np.testing.assert_allclose(J_point, J_ref, rtol=0, atol=1e-13 * max(np.abs(J_ref).max(), 1.0))
+    np.testing.assert_allclose(p, p_ref, rtol=0, atol=1e-13)
+
+
+def test_position_residuals_in_any_observation_order(prepared) -> None:
+    """The in-order views and the indexed copies give the same rows: a shuffled campaign permutes them exactly."""
+    from bushing_pin.calibration.identification import measure, true_robot
+    from bushing_pin.calibration.identification.residuals import residuals
+
+    s = prepared.settings
+    chain = prepared.chain
+    robot = true_robot(chain, s.spreads, 6)
+    campaign = measure(chain, robot, prepared.Q_train, "position", s.noise, np.random.default_rng(6))
+    layout = chain.layout("position")
+    x = np.random.default_rng(7).normal(size=layout.size) * 1e-3
+    r, J = residuals(chain, layout, x, campaign, s.noise)
+    order = np.random.default_rng(8).permutation(campaign.n_measurements)
+    r_s, J_s = residuals(chain, layout, x, campaign.subset(order), s.noise)
+    rows = (3 * order[:, None] + np.arange(3)).reshape(-1)
+    assert np.array_equal(r_s, r[rows]) and np.array_equal(J_s, J[rows])
+    with fastpath.reference():
+        r_ref, J_ref = residuals(chain, layout, x, campaign, s.noise)
+    np.testing.assert_allclose(r, r_ref, rtol=0, atol=1e-9)  # unitless (sigma): 1e-9 sigma, rounding is ~1e-12
+    np.testing.assert_allclose(J, J_ref, rtol=0, atol=1e-12 * np.abs(J_ref).max())
+
+
+def test_unexcited_verdicts_are_remembered_per_base(prepared) -> None:
+    """The structural regressor's verdicts, cached per base set, are those computed afresh on a writable copy."""
+    from bushing_pin.calibration.identification.identify import _structural
+    from bushing_pin.calibration.identification.regressor import identifiability
+    from bushing_pin.calibration.identification.result import FitOptions
+
+    s = prepared.settings
+    chain = prepared.chain
+    layout = chain.layout("position")
+    cand = FitOptions().candidates(layout)
+    J_rich, _ = _structural(chain, layout, s.noise, cand)
+    J = J_rich[:18]  # two configurations of three markers: 16 of 27 combinations, the others unexcited
+    cached = [identifiability(J, layout, candidates=cand, J_structural=J_rich) for _ in range(2)]
+    fresh = identifiability(J, layout, candidates=cand, J_structural=J_rich.copy())
+    assert cached[0] == cached[1] == fresh
+    assert sum(d.reason == "not excited by these poses" for d in fresh.dependencies) > 0

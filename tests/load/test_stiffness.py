@@ -212,3 +212,14 @@ def test_joint_jacobian_matches_the_poe_model(arm, rng):
             J_lwa = np.vstack([Js[:3] - hat(p) @ Js[3:], Js[3:]])
             geo = compliance_geometry(arm, q)
             np.testing.assert_allclose(geo.joint_jacobian[6 * frame_k : 6 * frame_k + 6], J_lwa, atol=1e-12)
+
+
+@settings(max_examples=25)
+@given(st.lists(unit, min_size=7, max_size=7), st.lists(st.floats(-1e5, 1e5), min_size=12, max_size=12))
+def test_compliance_times_is_the_basis_sum_applied(arm, stiffness, u, w):
+    """``compliance_times`` (no ``(12, 12)`` matrix) equals ``sum_k theta_k basis[k] @ w`` (to rounding, 1e-12)."""
+    geo = compliance_geometry(arm, _q(arm, u))
+    wrench = np.asarray(w)
+    expected = stiffness.cartesian_compliance_from_basis(geo) @ wrench
+    got = stiffness.compliance_times(geo, wrench)
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12 * max(np.abs(expected).max(), 1e-300))

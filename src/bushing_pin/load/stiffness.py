@@ -29,12 +29,15 @@ Small-deflection assumption: the Jacobians are those of the undeformed arm.
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
 
+from bushing_pin import fastpath
 from bushing_pin.errors import InvalidParameter, UnknownName
+from bushing_pin.kinematics import Kinematics
 from bushing_pin.load.beam import (
     FLEXIBILITY_NAMES,
     FLEXIBILITY_UNITS,
@@ -119,9 +122,96 @@ class ComplianceGeometry:
 def compliance_geometry(arm: Manipulator, q: np.ndarray) -> ComplianceGeometry:
     """Jacobians of every virtual joint for both hooks at ``q`` (small-deflection, undeformed arm).
 
-    One forward pass in a private workspace, then the two hook Jacobians; the per-segment frames are built
-    with scalar cross products (3-vectors: cheaper than ``np.cross``; the same operations, the same numbers).
+    One pass of the joints' Jacobians in a workspace of the arm's own (kept with the arm's constants: the
+    joints' ids, the boom's axis, its head's placement), both hook Jacobians read from it, the four segments'
+    frames and spring Jacobians built at once (the operations of :func:`_compliance_geometry_reference`, which
+    runs inside :func:`bushing_pin.fastpath.reference`; the numbers agree to rounding).
+
+    Raises:
+        InvalidParameter: a segment of zero (cross arm, hook boom) or negative (boom) length at ``q``.
     """
+    if not fastpath.fast():
+        return _compliance_geometry_reference(arm, q)
+    qa = arm.check_configuration(q)
+    const = _arm_constants(arm)
+    kin = const.kin
+    kin.joint_jacobians(qa)  # also places the joints (oMi)
+    J = np.empty((12, kin.model.nv))
+    low_hook, up_hook = (kin.frame(fid).translation for fid in const.fids)
+    for k, fid in enumerate(const.fids):
+        J[6 * k : 6 * k + 6] = kin.frame_jacobian_after(fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+    oMl, oMb = kin.joint(const.jl), kin.joint(const.jb)
+    head0 = (oMl * const.head_offset).translation  # luffing-boom tip (theta6 = 0)
+    head = oMb.translation
+    Rb = oMb.rotation
+    boom_axis = Rb @ const.boom_axis
+    z_l = Rb[:, 2]
+    roots = np.array([oMl.translation, head0, head, up_hook])  # (4, 3) in SEGMENTS order
+    tips = np.array([head0, head, up_hook, low_hook])
+    span = tips - roots
+    along = span[:2] @ boom_axis  # the boom's segments: along its axis (theta6 >= 0)
+    free = np.sqrt(np.einsum("ij,ij->i", span[2:], span[2:]))  # the others: their span's length
+    if along.min() < -1e-9 or free.min() < 1e-9:
+        bad = int(np.argmin(along)) if along.min() < -1e-9 else 2 + int(np.argmin(free))
+        length = along[bad] if bad < 2 else free[bad - 2]
+        kind = "negative length" if bad < 2 else "zero length"
+        raise InvalidParameter(f"segment {SEGMENTS[bad]} has {kind} {length:.4g} m at q = {qa.tolist()}")
+    a = np.concatenate([np.array([boom_axis, boom_axis]), span[2:] / free[:, None]])
+    lengths = np.concatenate([np.maximum(along, 0.0), free])
+    u = z_l - (a @ z_l)[:, None] * a
+    u /= np.sqrt(np.einsum("ij,ij->i", u, u))[:, None]
+    w = a[:, _NEXT] * u[:, _LAST] - a[:, _LAST] * u[:, _NEXT]  # a x u, row by row
+    axes = np.array([a, u, w]).transpose(1, 2, 0)  # (4, 3, 3) columns a, u, w
+    points = np.array([low_hook, up_hook])  # HOOK_FRAMES order
+    arms = -hat(points[None, :, :] - tips[:, None, :]) @ axes[:, None]  # (4, 2, 3, 3)
+    G_all = np.zeros((len(SEGMENTS), 2, 2, 3, 2, 3))  # segment, hook, [v; w] rows, [d; phi] columns
+    G_all[:, :, 0, :, 0] = axes[:, None]
+    G_all[:, :, 0, :, 1] = arms
+    G_all[:, :, 1, :, 1] = axes[:, None]
+    G_all *= const.loads[:, :, None, None, None, None]
+    return ComplianceGeometry(qa, J, G_all.reshape(len(SEGMENTS), 12, 6), lengths, axes, tips)
+
+
+_NEXT, _LAST = [1, 2, 0], [2, 0, 1]  # the cross product's index rotations
+
+
+@dataclass(frozen=True)
+class _ArmConstants:
+    """What :func:`compliance_geometry` needs of an arm that does not depend on ``q`` (and its own workspace)."""
+
+    kin: Kinematics
+    jl: int
+    jb: int
+    fids: tuple[int, int]
+    head_offset: pin.SE3
+    boom_axis: np.ndarray
+    loads: np.ndarray  # (4, 2) 1.0 where segment s carries hook k
+
+
+_CONSTANTS: weakref.WeakKeyDictionary[Manipulator, _ArmConstants] = weakref.WeakKeyDictionary()
+
+
+def _arm_constants(arm: Manipulator) -> _ArmConstants:
+    """The arm's :class:`_ArmConstants`, built on first use and kept while the arm lives.
+
+    Its workspace is private (the arm's own is not written) and reused by every call on this arm: like the arm's
+    own methods, one thread at a time (the Monte Carlo runs processes, not threads).
+    """
+    const = _CONSTANTS.get(arm)
+    if const is None or const.kin.model is not arm.model:
+        model = arm.model
+        jl, jb = model.getJointId("luffing"), model.getJointId("boom_translation")
+        fids = (arm.frame_id(HOOK_FRAMES[0]), arm.frame_id(HOOK_FRAMES[1]))
+        loads = np.array([[float(f in SEGMENT_LOADS[s]) for f in HOOK_FRAMES] for s in SEGMENTS])
+        const = _ArmConstants(
+            arm.kinematics(), jl, jb, fids, pin.SE3(model.jointPlacements[jb]), _prismatic_axis(model, jb), loads
+        )
+        _CONSTANTS[arm] = const
+    return const
+
+
+def _compliance_geometry_reference(arm: Manipulator, q: np.ndarray) -> ComplianceGeometry:
+    """:func:`compliance_geometry` one segment at a time, two Jacobian passes (the reference arithmetic)."""
     qa = arm.check_configuration(q)
     kin = arm.kinematics()  # a private workspace: arm.data is not written
     model, data = kin.model, kin.data
@@ -166,7 +256,7 @@ def compliance_geometry(arm: Manipulator, q: np.ndarray) -> ComplianceGeometry:
         u = z_l - (z_l @ a) * a
         u /= np.linalg.norm(u)
         R = axes[i]
-        R[:, 0], R[:, 1], R[:, 2] = a, u, _cross(a, u)
+        R[:, 0], R[:, 1], R[:, 2] = a, u, np.cross(a, u)
         G = G_all[i]
         for k, frame in enumerate(HOOK_FRAMES):
             if frame in SEGMENT_LOADS[name]:
@@ -176,13 +266,6 @@ def compliance_geometry(arm: Manipulator, q: np.ndarray) -> ComplianceGeometry:
         lengths[i] = length
         tips[i] = tip
     return ComplianceGeometry(qa, J, G_all, lengths, axes, tips)
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a x b`` of two 3-vectors (the products and differences of ``np.cross``, without its dispatch)."""
-    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
-    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
-    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def _prismatic_axis(model: pin.Model, joint_id: int) -> np.ndarray:
@@ -282,7 +365,23 @@ class StiffnessModel:
             wrenches: ``(2, 6)`` ``[f; m]`` at ``hook_tcp`` and ``upper_hook`` (N, N m), base axes.
         """
         W = _check_wrenches(wrenches)
-        return (self.cartesian_compliance(compliance_geometry(arm, q)) @ W.reshape(12)).reshape(2, 6)
+        geometry = compliance_geometry(arm, q)
+        if not fastpath.fast():
+            return (self.cartesian_compliance(geometry) @ W.reshape(12)).reshape(2, 6)
+        return self.compliance_times(geometry, W.reshape(12)).reshape(2, 6)
+
+    def compliance_times(self, geometry: ComplianceGeometry, wrench: np.ndarray) -> np.ndarray:
+        """``(12,)`` deflection twists ``[d (m); phi (rad)]`` of the stacked hook wrenches (N, N m; base axes).
+
+        ``J C J^T w`` without the ``(12, 12)`` matrix (each spring's Jacobian applied to ``w`` and back):
+        :meth:`cartesian_compliance` times ``wrench``, to rounding.
+        """
+        Jq, G = geometry.joint_jacobian, geometry.segment_jacobians
+        nj = Jq.shape[1]
+        out = Jq @ (self.theta[:nj] * (wrench @ Jq))
+        load = np.einsum("sij,i->sj", G, wrench)  # (4, 6) each segment tip's wrench in its axes
+        twist = np.einsum("sjk,sk->sj", _tip_matrices(geometry.segment_lengths, self.theta[nj:]), load)
+        return out + np.einsum("sij,sj->i", G, twist)
 
     def deflections(self, arm: Manipulator, Q: np.ndarray, wrenches: np.ndarray) -> np.ndarray:
         """Deflections along a path: ``Q`` ``(N, 7)`` -> ``(N, 2, 6)``; wrenches ``(2, 6)`` or ``(N, 2, 6)``."""
@@ -318,22 +417,27 @@ class StiffnessModel:
 
 
 def _tip_matrix(length: float, flex: np.ndarray) -> np.ndarray:
-    """:func:`~bushing_pin.load.beam.tip_compliance` ``(6, 6)`` written out (its basis has 10 non-zero entries).
+    """:func:`~bushing_pin.load.beam.tip_compliance` ``(6, 6)`` written out (its basis has 10 non-zero entries)."""
+    return _tip_matrices(np.array([float(length)]), np.asarray(flex, dtype=float))[0]
 
-    Rows/columns ``[d_a, d_u, d_w, phi_a, phi_u, phi_w]``; ``flex`` in the order of
+
+def _tip_matrices(lengths: np.ndarray, flex: np.ndarray) -> np.ndarray:
+    """``(n, 6, 6)`` tip compliances of ``n`` segments of ``lengths`` (m), ``flex`` ``(6 n,)`` segment by segment.
+
+    Rows/columns ``[d_a, d_u, d_w, phi_a, phi_u, phi_w]``; each segment's six flexibilities in the order of
     :data:`~bushing_pin.load.beam.FLEXIBILITY_NAMES` (axial, torsion, bending u, bending w, shear u, shear w).
     """
-    f0, f1, f2, f3, f4, f5 = (float(v) for v in flex)
-    lv, l2, l3 = length, length**2 / 2.0, length**3 / 3.0
-    C = np.zeros((6, 6))
-    C[0, 0] = f0 * lv
-    C[3, 3] = f1 * lv
-    C[1, 1] = f2 * l3 + f4 * lv
-    C[1, 5] = C[5, 1] = f2 * l2
-    C[5, 5] = f2 * lv
-    C[2, 2] = f3 * l3 + f5 * lv
-    C[2, 4] = C[4, 2] = -f3 * l2
-    C[4, 4] = f3 * lv
+    f = flex.reshape(len(lengths), 6).T
+    lv, l2, l3 = lengths, lengths**2 / 2.0, lengths**3 / 3.0
+    C = np.zeros((len(lengths), 6, 6))
+    C[:, 0, 0] = f[0] * lv
+    C[:, 3, 3] = f[1] * lv
+    C[:, 1, 1] = f[2] * l3 + f[4] * lv
+    C[:, 1, 5] = C[:, 5, 1] = f[2] * l2
+    C[:, 5, 5] = f[2] * lv
+    C[:, 2, 2] = f[3] * l3 + f[5] * lv
+    C[:, 2, 4] = C[:, 4, 2] = -f[3] * l2
+    C[:, 4, 4] = f[3] * lv
     return C
 
 

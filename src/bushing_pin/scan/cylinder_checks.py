@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from bushing_pin import fastpath
 from bushing_pin.verdict import Check, convergence, document, group_structure, relative_se, variance_factor
 
 if TYPE_CHECKING:
@@ -74,15 +75,33 @@ def _cells(fit, P: np.ndarray, profiles: np.ndarray | None) -> np.ndarray:
     """Cell index of each inlier: arc sector x (profile or axial slice)."""
     e1, e2 = fit.basis
     y = P - fit.point
-    phi = np.arctan2(y @ e2, y @ e1)
-    mean = np.angle(np.mean(np.exp(1j * phi)))  # the middle of the arc seen
-    phi = np.angle(np.exp(1j * (phi - mean)))
+    if fastpath.fast():  # the unit vectors' mean direction and the angles from it, without complex numbers
+        a, b = y @ e1, y @ e2
+        rho = np.maximum(np.hypot(a, b), 1e-300)
+        mc, ms = float(np.mean(a / rho)), float(np.mean(b / rho))  # the middle of the arc seen
+        phi = np.arctan2(b * mc - a * ms, a * mc + b * ms)
+    else:
+        phi = np.arctan2(y @ e2, y @ e1)
+        mean = np.angle(np.mean(np.exp(1j * phi)))  # the middle of the arc seen
+        phi = np.angle(np.exp(1j * (phi - mean)))
     sector = _bins(phi, SECTORS)
     if profiles is not None:
-        _, axial = np.unique(profiles, return_inverse=True)
+        axial = _ranks(profiles)
     else:
         axial = _bins(y @ fit.direction, SLICES)
     return sector * (int(axial.max()) + 1) + axial
+
+
+def _ranks(labels: np.ndarray) -> np.ndarray:
+    """``np.unique(labels, return_inverse=True)[1]`` ``(m,)``; without sorting when the labels are already ascending."""
+    labels = np.asarray(labels)
+    if fastpath.fast() and labels.ndim == 1 and len(labels) > 0:
+        step = np.diff(labels)
+        if (step >= 0).all():  # a sweep's profiles, profile after profile
+            out = np.zeros(len(labels), dtype=np.intp)
+            np.cumsum(step > 0, out=out[1:])
+            return out
+    return np.unique(labels, return_inverse=True)[1].reshape(-1)
 
 
 def _bins(x: np.ndarray, k: int) -> np.ndarray:

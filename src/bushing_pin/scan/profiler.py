@@ -237,7 +237,8 @@ def take_profiles(
     :func:`intersect_bushing` is cast for every ray of every profile in one pass, each profile's
     axis, origin and cap centre brought into its scanner frame first, so that a ray costs a few dot
     products with its fixed fan direction (``(P, n)`` arrays; ``|u_perp|^2 = 1 - (u . d)^2`` for a unit
-    ray); the surface normals are evaluated at the returns only. Ranges agree to rounding.
+    ray); the incidence cosines come from the same roots (``sqrt(disc) / radius``, the hit being on the
+    surface). Ranges agree to rounding.
 
     Args:
         rotations: ``(P, 3, 3)`` scanner rotations in the base frame.
@@ -268,13 +269,15 @@ def take_profiles(
     c = (np.einsum("ij,ij->i", y_perp, y_perp) - bushing.radius**2)[:, None]
     disc = b * b - a * c
     with np.errstate(invalid="ignore", divide="ignore"):
-        t_cyl = (-b - np.sqrt(disc)) / a
+        root_cyl = np.sqrt(disc)
+        t_cyl = (-b - root_cyl) / a
         s_hit = yd[:, None] + t_cyl * ud
         ok_cyl = (disc >= 0) & (a > 1e-15) & (t_cyl > 0) & (s_hit >= bushing.s_tip) & (s_hit <= bushing.s_flange)
     t_cyl = np.where(ok_cyl, t_cyl, np.inf)
     disc_s = um * um - (np.einsum("ij,ij->i", m, m) - bushing.cap_radius**2)[:, None]
     with np.errstate(invalid="ignore"):
-        t_sph = -um - np.sqrt(disc_s)
+        root_sph = np.sqrt(disc_s)
+        t_sph = -um - root_sph
     t_sph = np.where((disc_s >= 0) & (t_sph > 0), t_sph, np.inf)
     t = np.minimum(t_cyl, t_sph).reshape(-1)
     on_cylinder = (t_cyl <= t_sph).reshape(-1)
@@ -295,14 +298,10 @@ def take_profiles(
     RT = R.transpose(0, 2, 1)  # the returns' rays in the base frame: the fan lies in the scanner's x-z plane
     u = RT[:, 0][profile] * rays[ray, 0:1] + RT[:, 2][profile] * rays[ray, 2:3]
     tk = t[idx]
-    hit = o[profile] + tk[:, None] * u
     cyl = on_cylinder[idx]
-    normal = np.empty_like(u)
-    r = hit[cyl] - bushing.point
-    r = r - np.outer(r @ d, d)
-    normal[cyl] = r / np.linalg.norm(r, axis=1, keepdims=True)
-    normal[~cyl] = (hit[~cyl] - bushing.tip) / bushing.cap_radius
-    cos_inc = np.abs(np.einsum("ij,ij->i", u, normal))
+    # |u . n| at the entry: (b + t a) / R = -sqrt(disc) / R on the cylinder, (u . m + t) / r_cap = -sqrt(disc_s) / r_cap
+    # on the cap (the hit lies on the surface): intersect_bushing's normals' cosines to rounding
+    cos_inc = np.where(cyl, root_cyl.reshape(-1)[idx] / bushing.radius, root_sph.reshape(-1)[idx] / bushing.cap_radius)
     ranges = tk + noise[idx] * settings.range_sigma(cos_inc)
     returns = Profile(
         points=o[profile] + ranges[:, None] * u,

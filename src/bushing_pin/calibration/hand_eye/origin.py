@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
+from bushing_pin import fastpath
 from bushing_pin.errors import InvalidParameter, MalformedFile
 from bushing_pin.model import Manipulator
 
@@ -94,7 +95,40 @@ class OriginPrior:
 
 
 def _in_scanner_frame(model: Manipulator, Q: np.ndarray, scanner: str, G: np.ndarray, C: np.ndarray) -> np.ndarray:
-    """``mean_k R_k^T G_k C G_k^T R_k`` over the configurations ``Q`` (``G``: ``(P, 3, m)``, m per parameter)."""
+    """``mean_k R_k^T G_k C G_k^T R_k`` over the configurations ``Q`` (``G``: ``(P, 3, m)``, m per parameter).
+
+    The rotations from one private workspace, the Jacobians turned into the scanner's axes first
+    (``H_k = R_k^T G_k``), then one product with ``C`` and one contraction over the profiles and parameters:
+    the sum of :func:`_in_scanner_frame_reference` in another order (equal to rounding).
+    """
+    if not fastpath.fast():
+        return _in_scanner_frame_reference(model, Q, scanner, G, C)
+    R = _frame_rotations(model, Q, scanner)
+    H = np.matmul(R.transpose(0, 2, 1), G)  # (P, 3, m)
+    HC = (H.reshape(-1, H.shape[2]) @ C).reshape(H.shape)
+    return np.tensordot(HC, H, axes=([0, 2], [0, 2])) / len(H)
+
+
+def _frame_rotations(model: Manipulator, Q: np.ndarray, frame: str) -> np.ndarray:
+    """``(P, 3, 3)`` the rotation of ``frame`` at each configuration of ``Q`` ``(P, nq)`` (base axes).
+
+    One private workspace (:meth:`~bushing_pin.model.Manipulator.kinematics`), one forward pass per row.
+
+    Raises:
+        InvalidParameter: ``Q`` is not ``(P, nq)`` or not finite.
+    """
+    Q = np.atleast_2d(np.asarray(Q, dtype=float))
+    if Q.ndim != 2 or Q.shape[1] != model.nq or not np.all(np.isfinite(Q)):
+        raise InvalidParameter(f"configurations must be a finite (P, {model.nq}) array, got shape {Q.shape}")
+    fid = model.frame_id(frame)
+    kin = model.kinematics()
+    return np.array([kin.placement(q, fid).rotation for q in Q])
+
+
+def _in_scanner_frame_reference(
+    model: Manipulator, Q: np.ndarray, scanner: str, G: np.ndarray, C: np.ndarray
+) -> np.ndarray:
+    """:func:`_in_scanner_frame` profile by profile (the reference arithmetic)."""
     Cw = np.einsum("kam,mn,kbn->kab", G, C, G)
     R = np.array([model.frame_placement(q, scanner).rotation for q in np.atleast_2d(Q)])
     return np.mean(np.einsum("kia,kab,kbj->kij", R.transpose(0, 2, 1), Cw, R), axis=0)

@@ -309,14 +309,7 @@ class Chain:
         rotations and origins and never forms the twists' adjoints; inside :func:`bushing_pin.fastpath.reference`
         the homogeneous matrices below run instead (the same values to rounding).
         """
-        x = layout.check(x)
-        if layout.markers != self.marker_names or layout.n_joints != self.n:
-            raise InvalidParameter(
-                f"layout of markers {layout.markers} and {layout.n_joints} joints does not fit this chain "
-                f"({self.marker_names}, {self.n} joints)"
-            )
-        Q = self.check_q(Q)
-        theta = self.joint_values(Q) + x[layout.offset_slice]
+        x, Q, theta = self._checked(x, Q, layout)
         if fastpath.fast():
             R, p, J_point, J_rot = chain_markers(self, x, theta, layout, jacobian)
             if J_point is None or J_rot is None:
@@ -370,6 +363,39 @@ class Chain:
                 J_point[:, m, :, sl] = tw_t[:, :3] - hat(p[:, m]) @ tw_t[:, 3:]
                 J_rot[:, m, :, sl] = tw_t[:, 3:]
         return JacobianPrediction(R=R, p=p, J_point=J_point, J_rot=J_rot)
+
+    def point_jacobian(self, x: np.ndarray, Q: np.ndarray, layout: ParameterLayout) -> tuple[np.ndarray, np.ndarray]:
+        """The markers' points and their Jacobian only (what position and distance residuals use).
+
+        Args:
+            x: full parameter vector of ``layout`` (SI).
+            Q: ``(N, nq)`` configurations (m, rad).
+            layout: the parameter layout (as :meth:`predict`).
+
+        Returns:
+            ``(p, J_point)``: ``(N, M, 3)`` points in W (m) and ``(N, M, 3, size)`` d p / d x, the values of
+            :meth:`predict`'s (the fast path skips the rotation Jacobian; the reference runs :meth:`predict`).
+        """
+        if not fastpath.fast():
+            pred = self.predict(x, Q, layout, jacobian=True)
+            return pred.p, pred.J_point
+        x, _, theta = self._checked(x, Q, layout)
+        _, p, J_point, _ = chain_markers(self, x, theta, layout, True, rotations=False)
+        assert J_point is not None
+        return p, J_point
+
+    def _checked(
+        self, x: np.ndarray, Q: np.ndarray, layout: ParameterLayout
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(x, Q, theta)``: the checked parameter vector and configurations, ``(N, n)`` joint values + offsets."""
+        x = layout.check(x)
+        if layout.markers != self.marker_names or layout.n_joints != self.n:
+            raise InvalidParameter(
+                f"layout of markers {layout.markers} and {layout.n_joints} joints does not fit this chain "
+                f"({self.marker_names}, {self.n} joints)"
+            )
+        Q = self.check_q(Q)
+        return x, Q, self.joint_values(Q) + x[layout.offset_slice]
 
     def marker_placement(self, m: int, dt: np.ndarray) -> np.ndarray:
         """Marker ``m`` in its parent joint frame (4x4) for its tool parameters ``dt``.

@@ -56,7 +56,7 @@ def _local_factors(chain: Chain, Mk: np.ndarray) -> np.ndarray:
 
 
 def chain_markers(
-    chain: Chain, x: np.ndarray, theta: np.ndarray, layout: ParameterLayout, jacobian: bool
+    chain: Chain, x: np.ndarray, theta: np.ndarray, layout: ParameterLayout, jacobian: bool, rotations: bool = True
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
     """Every marker in W and, when asked, its Jacobians w.r.t. the full parameter vector.
 
@@ -66,6 +66,7 @@ def chain_markers(
         theta: ``(N, n)`` chain joint values with their offsets (m, rad).
         layout: the parameter layout (its tool part: 3 point offsets or 6 frame increments per marker).
         jacobian: also compute ``J_point`` and ``J_rot``.
+        rotations: with ``jacobian``, also ``J_rot`` (``False``: ``J_rot`` is ``None``, ``J_point`` the same).
 
     Returns:
         ``(R, p, J_point, J_rot)``: ``(N, M, 3, 3)`` marker rotations in W, ``(N, M, 3)`` their points (m),
@@ -141,9 +142,16 @@ def chain_markers(
     cols[:, : 6 * n] = np.repeat(chain.marker_support, 6, axis=1)
     cols[:, 6 * n : 7 * n] = chain.marker_support
     J_point = np.zeros((N, M, 3, layout.size))
-    J_rot = np.zeros((N, M, 3, layout.size))
     # point velocity v + w x p = v - hat(p) w; rotation velocity w
     J_point[..., :common] = (tw_v[:, None] - _hats(p) @ tw_w[:, None]) * cols[:, None]
+    if not rotations:
+        for m in range(M):
+            if layout.tool_size == 3:
+                J_point[:, m, :, layout.marker_slice(m)] = last_R[:, m]
+            else:
+                J_point[:, m, :, layout.marker_slice(m)] = R[:, m] @ tool_J[m][:3]
+        return R, p, J_point, None
+    J_rot = np.zeros((N, M, 3, layout.size))
     J_rot[..., :common] = tw_w[:, None] * cols[:, None]
     for m in range(M):
         sl = layout.marker_slice(m)

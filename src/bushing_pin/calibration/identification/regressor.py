@@ -139,12 +139,21 @@ class Identifiability:
 
 def _reason(layout: ParameterLayout, combo: dict[str, float]) -> str:
     """Name what absorbs a dependent parameter: the group of its largest coefficient(s)."""
+    return _reason_in(layout, combo, _name_index(layout), layout.groups, layout.owners)
+
+
+def _reason_in(
+    layout: ParameterLayout,
+    combo: dict[str, float],
+    index: dict[str, int],
+    groups: tuple[str, ...],
+    owners: tuple[str, ...],
+) -> str:
+    """:func:`_reason` with the layout's name index, groups and owners already at hand."""
     if not combo:
         return "no effect"
     top = max(abs(v) for v in combo.values())
     major = [n for n, v in combo.items() if abs(v) >= 0.5 * top]
-    index = _name_index(layout)
-    groups, owners = layout.groups, layout.owners
     g = groups[index[major[0]]]
     same = list(dict.fromkeys(owners[index[n]] for n in major if groups[index[n]] == g))
     if g == "offset":
@@ -180,6 +189,36 @@ def _structural_r(J: np.ndarray) -> np.ndarray:
     return R
 
 
+#: ``{id(J): (weak reference to J, {base indices: unexcited})}``: per read-only structural regressor.
+_UNEXCITED_OF: dict[int, tuple[weakref.ref, dict[bytes, np.ndarray]]] = {}
+
+
+def _unexcited(J_structural: np.ndarray, base: np.ndarray, dep_idx: np.ndarray) -> np.ndarray:
+    """``(len(dep_idx),)`` True where a column the base spans in ``J`` is off the base's span at the rich poses.
+
+    Depends on the structural regressor and the base set only (``dep_idx`` is the complement of ``base``): for
+    a read-only (cached) ``J_structural`` it is computed once per base set.
+    """
+    key = np.asarray(base).tobytes() + b"|" + np.asarray(dep_idx).tobytes()
+    hit = _UNEXCITED_OF.get(id(J_structural))
+    if hit is not None and hit[0]() is J_structural and key in hit[1]:
+        return hit[1][key].copy()
+    # a column the base spans here but not at the rich poses: its residual off the base's span there
+    Rs = _structural_r(J_structural)
+    Ps, _ = np.linalg.qr(Rs[:, base])
+    V = Rs[:, dep_idx]
+    off = np.linalg.norm(V - Ps @ (Ps.T @ V), axis=0)
+    unexcited = off > 1e-6 * np.maximum(np.linalg.norm(V, axis=0), 1e-300)
+    if not J_structural.flags.writeable:  # it cannot change under the cache; forgotten with the array
+        jid = id(J_structural)
+        if hit is None or hit[0]() is not J_structural:
+            hit = _UNEXCITED_OF[jid] = (weakref.ref(J_structural, lambda _ref: _UNEXCITED_OF.pop(jid, None)), {})
+        if len(hit[1]) >= 64:
+            hit[1].pop(next(iter(hit[1])))
+        hit[1][key] = unexcited.copy()
+    return unexcited
+
+
 def regressor_rank(J: np.ndarray) -> int:
     """Rank of ``J`` with the module's tolerances (unit-scaled columns, ``RANK_TOL``)."""
     return column_basis(J, rank_tol=RANK_TOL, zero_tol=ZERO_TOL).rank
@@ -213,13 +252,10 @@ def identifiability(
     allowed[cand] = True
     unexcited = np.zeros(dep_idx.size, dtype=bool)
     if J_structural is not None and dep_idx.size:
-        # a column the base spans here but not at the rich poses: its residual off the base's span there
-        Rs = _structural_r(J_structural)
-        Ps, _ = np.linalg.qr(Rs[:, base])
-        V = Rs[:, dep_idx]
-        off = np.linalg.norm(V - Ps @ (Ps.T @ V), axis=0)
-        unexcited = off > 1e-6 * np.maximum(np.linalg.norm(V, axis=0), 1e-300)
+        unexcited = _unexcited(J_structural, base, dep_idx)
     deps = []
+    index, groups, owners = _name_index(layout), layout.groups, layout.owners
+    base_names = [names[b] for b in base]
     for col, i in enumerate(dep_idx.tolist()):
         if not allowed[i]:
             deps.append(Dependency(names[i], "held fixed", {}))
@@ -229,8 +265,9 @@ def identifiability(
             continue
         beta = betas[:, col]
         order = np.argsort(-np.abs(beta))
-        combo = {names[base[k]]: float(beta[k]) for k in order if abs(beta[k]) > 1e-6}
-        reason = "not excited by these poses" if unexcited[col] else _reason(layout, combo)
+        big = order[np.abs(beta[order]) > 1e-6].tolist()
+        combo = dict(zip([base_names[k] for k in big], beta[big].tolist()))
+        reason = "not excited by these poses" if unexcited[col] else _reason_in(layout, combo, index, groups, owners)
         deps.append(Dependency(names[i], reason, combo))
     return Identifiability(
         measurement=layout.measurement,

@@ -109,28 +109,13 @@ def residuals(
     Rows are grouped per observation (3, 6 or 1 rows each, see :func:`rows_per_measurement`), in the
     campaign's observation order.
     """
-    pred = chain.predict(x, campaign.Q, layout, jacobian=jacobian)
     mk = marker_rows(chain, campaign)
-    if campaign.measurement == "distance":
-        assert campaign.pairs is not None and campaign.distances is not None
-        i, j = campaign.pairs[:, 0], campaign.pairs[:, 1]
-        diff = pred.p[j, mk] - pred.p[i, mk]
-        dist = np.linalg.norm(diff, axis=1)
-        r = (dist - campaign.distances) / noise.sigma
-        if not jacobian:
-            return r, None
-        assert isinstance(pred, JacobianPrediction)
-        u = diff / dist[:, None]
-        J = np.einsum("ka,kam->km", u, pred.J_point[j, mk] - pred.J_point[i, mk]) / noise.sigma
-        return r, J
+    if campaign.measurement != "pose":
+        return _point_residuals(chain, layout, x, campaign, noise, mk, jacobian)
+    pred = chain.predict(x, campaign.Q, layout, jacobian=jacobian)
     c = campaign.config
     assert c is not None and campaign.points is not None
     r_p = (pred.p[c, mk] - campaign.points) / noise.sigma
-    if campaign.measurement == "position":
-        if not jacobian:
-            return r_p.reshape(-1), None
-        assert isinstance(pred, JacobianPrediction)
-        return r_p.reshape(-1), pred.J_point[c, mk].reshape(-1, layout.size) / noise.sigma
     assert campaign.quats is not None
     Rm = pred.R[c, mk]
     E = Rm @ np.swapaxes(quat_to_matrix(campaign.quats), 1, 2)
@@ -142,3 +127,46 @@ def residuals(
     L = np.array([pin.Jlog3(Ek) for Ek in E]).reshape(-1, 3, 3) @ np.swapaxes(E, 1, 2)
     J = np.concatenate([pred.J_point[c, mk] / noise.sigma, L @ pred.J_rot[c, mk] / noise.sigma_rot], axis=1)
     return r, J.reshape(-1, layout.size)
+
+
+def _in_order(config: np.ndarray, mk: np.ndarray, shape: tuple[int, ...]) -> bool:
+    """Whether observation ``k`` is marker ``k % M`` at configuration ``k // M`` (``shape = (N, M)``)."""
+    N, M = shape
+    k = np.arange(config.size)
+    return config.size == N * M and bool(np.all(config == k // M) and np.all(mk == k % M))
+
+
+def _point_residuals(
+    chain: Chain,
+    layout: ParameterLayout,
+    x: np.ndarray,
+    campaign: Campaign,
+    noise: Noise,
+    mk: np.ndarray,
+    jacobian: bool,
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """:func:`residuals` of position and distance campaigns: the points and their Jacobian only."""
+    if jacobian:
+        p, J_point = chain.point_jacobian(x, campaign.Q, layout)
+    else:
+        p, J_point = chain.predict(x, campaign.Q, layout, jacobian=False).p, None
+    if campaign.measurement == "distance":
+        assert campaign.pairs is not None and campaign.distances is not None
+        i, j = campaign.pairs[:, 0], campaign.pairs[:, 1]
+        diff = p[j, mk] - p[i, mk]
+        dist = np.linalg.norm(diff, axis=1)
+        r = (dist - campaign.distances) / noise.sigma
+        if not jacobian:
+            return r, None
+        assert J_point is not None
+        u = diff / dist[:, None]
+        J = np.einsum("ka,kam->km", u, J_point[j, mk] - J_point[i, mk]) / noise.sigma
+        return r, J
+    c = campaign.config
+    assert c is not None and campaign.points is not None
+    ordered = _in_order(c, mk, p.shape[:2])  # every marker at every configuration: views, not copies
+    r_p = ((p.reshape(-1, 3) if ordered else p[c, mk]) - campaign.points) / noise.sigma
+    if J_point is None:
+        return r_p.reshape(-1), None
+    J = J_point.reshape(-1, layout.size) if ordered else J_point[c, mk].reshape(-1, layout.size)
+    return r_p.reshape(-1), J / noise.sigma
