@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import functools
 import weakref
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -172,25 +173,39 @@ def _name_index(layout: ParameterLayout) -> dict[str, int]:
     return {n: i for i, n in enumerate(layout.names)}
 
 
-#: ``{id(J): (weak reference to J, R)}``: the R factor of a read-only structural regressor, per array.
-_R_OF: dict[int, tuple[weakref.ref, np.ndarray]] = {}
+#: ``{id(J): (weak reference to J, {key: value})}``: what was derived from a read-only structural regressor.
+_DERIVED: dict[int, tuple[weakref.ref, dict[bytes, np.ndarray]]] = {}
+
+
+def _derived(J: np.ndarray, key: bytes, compute: Callable[[], np.ndarray]) -> np.ndarray:
+    """``compute()``, remembered under ``key`` for a read-only ``J`` (a cached ``J_rich``) and forgotten with it.
+
+    A writable ``J`` could change under the cache: its values are computed afresh. At most 64 keys per array.
+    """
+    jid = id(J)
+    hit = _DERIVED.get(jid)
+    if hit is not None and hit[0]() is not J:
+        hit = None
+    if hit is not None and key in hit[1]:
+        return hit[1][key]
+    value = compute()
+    if not J.flags.writeable:
+        if hit is None:
+            hit = _DERIVED[jid] = (weakref.ref(J, lambda _ref: _DERIVED.pop(jid, None)), {})
+        if len(hit[1]) >= 64:
+            hit[1].pop(next(iter(hit[1])))
+        hit[1][key] = value
+    return value
 
 
 def _structural_r(J: np.ndarray) -> np.ndarray:
     """The R factor of ``J`` with unit-scaled columns, computed once per read-only array (a cached ``J_rich``)."""
-    hit = _R_OF.get(id(J))
-    if hit is not None and hit[0]() is J:
-        return hit[1]
-    ns = np.linalg.norm(J, axis=0)
-    R = r_factor(J / np.where(ns > 0, ns, 1.0))
-    if not J.flags.writeable:  # it cannot change under the cache; forgotten with the array
-        key = id(J)
-        _R_OF[key] = (weakref.ref(J, lambda _ref: _R_OF.pop(key, None)), R)
-    return R
 
+    def compute() -> np.ndarray:
+        ns = np.linalg.norm(J, axis=0)
+        return r_factor(J / np.where(ns > 0, ns, 1.0))
 
-#: ``{id(J): (weak reference to J, {base indices: unexcited})}``: per read-only structural regressor.
-_UNEXCITED_OF: dict[int, tuple[weakref.ref, dict[bytes, np.ndarray]]] = {}
+    return _derived(J, b"R", compute)
 
 
 def _unexcited(J_structural: np.ndarray, base: np.ndarray, dep_idx: np.ndarray) -> np.ndarray:
@@ -199,24 +214,17 @@ def _unexcited(J_structural: np.ndarray, base: np.ndarray, dep_idx: np.ndarray) 
     Depends on the structural regressor and the base set only (``dep_idx`` is the complement of ``base``): for
     a read-only (cached) ``J_structural`` it is computed once per base set.
     """
-    key = np.asarray(base).tobytes() + b"|" + np.asarray(dep_idx).tobytes()
-    hit = _UNEXCITED_OF.get(id(J_structural))
-    if hit is not None and hit[0]() is J_structural and key in hit[1]:
-        return hit[1][key].copy()
-    # a column the base spans here but not at the rich poses: its residual off the base's span there
-    Rs = _structural_r(J_structural)
-    Ps, _ = np.linalg.qr(Rs[:, base])
-    V = Rs[:, dep_idx]
-    off = np.linalg.norm(V - Ps @ (Ps.T @ V), axis=0)
-    unexcited = off > 1e-6 * np.maximum(np.linalg.norm(V, axis=0), 1e-300)
-    if not J_structural.flags.writeable:  # it cannot change under the cache; forgotten with the array
-        jid = id(J_structural)
-        if hit is None or hit[0]() is not J_structural:
-            hit = _UNEXCITED_OF[jid] = (weakref.ref(J_structural, lambda _ref: _UNEXCITED_OF.pop(jid, None)), {})
-        if len(hit[1]) >= 64:
-            hit[1].pop(next(iter(hit[1])))
-        hit[1][key] = unexcited.copy()
-    return unexcited
+
+    def compute() -> np.ndarray:
+        # a column the base spans here but not at the rich poses: its residual off the base's span there
+        Rs = _structural_r(J_structural)
+        Ps, _ = np.linalg.qr(Rs[:, base])
+        V = Rs[:, dep_idx]
+        off = np.linalg.norm(V - Ps @ (Ps.T @ V), axis=0)
+        return off > 1e-6 * np.maximum(np.linalg.norm(V, axis=0), 1e-300)
+
+    key = b"unexcited|" + np.asarray(base).tobytes() + b"|" + np.asarray(dep_idx).tobytes()
+    return _derived(J_structural, key, compute).copy()
 
 
 def regressor_rank(J: np.ndarray) -> int:
