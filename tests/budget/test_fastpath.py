@@ -288,29 +288,35 @@ def test_hand_eye_predicted_decrease_is_exact_on_a_linear_problem(seed, damping)
     assert _predicted(step, A, D) == pytest.approx(actual, rel=1e-9, abs=1e-11 * (f0 @ f0))
 
 
-@pytest.mark.parametrize("seed", [7, 37])
-def test_hand_eye_stops_without_crawling(prepared, seed):
-    """Commissionings whose last hand-eye solve crawls in the reference (flat cost, 17-19 evaluations).
+def test_hand_eye_stops_without_crawling(prepared):
+    """Commissionings whose last hand-eye solve crawls in the reference (flat cost, 15-25 evaluations).
 
     The fast path's stopping tests (:mod:`bushing_pin.calibration.hand_eye.solve`) end on the step whose
     predicted and actual changes are below 1e-12 of the cost; the reference schedule's steps after it move
     the placement by less than its stopping tolerance: the same returns, checks and placement to 1e-9 m
-    (measured <= 4e-12 m), the final solve in at most half the reference's evaluations (measured 4 of 17-19).
+    (measured <= 3e-11 m), the final solve in at most half the reference's evaluations (measured 4 of 18-24).
+    Which seeds crawl moves with the last bits of the identification before it, so the test takes candidates
+    (seeds that crawled when it was written) and needs at least two of them to crawl.
     """
     from bushing_pin.calibration.hand_eye.joints import HandEyeOptions, fit_scanner
 
-    c, _ = simulate_commissioning(prepared, seed)
-    he = c.hand_eye
-    options = HandEyeOptions(sigma=he.options.sigma)
-    fast = fit_scanner(c.model, c.artefact_scan, c.prior, options, origin_prior=he.origin_prior)
-    with fastpath.reference():
-        ref = fit_scanner(c.model, c.artefact_scan, c.prior, options, origin_prior=he.origin_prior)
-    assert ref.nfev >= 15  # the case this is about: the reference crawls
-    assert fast.nfev <= ref.nfev // 2
-    np.testing.assert_array_equal(fast.kept, ref.kept)
-    assert (fast.n_grazing, fast.n_outliers, fast.rounds) == (ref.n_grazing, ref.n_outliers, ref.rounds)
-    assert [ch.passed for ch in fast.verdict.checks] == [ch.passed for ch in ref.verdict.checks]
-    np.testing.assert_allclose(fast.placement, ref.placement, rtol=0, atol=1e-9)
+    crawled = 0
+    for seed in (1, 7, 9, 20, 37):
+        c, _ = simulate_commissioning(prepared, seed)
+        he = c.hand_eye
+        options = HandEyeOptions(sigma=he.options.sigma)
+        with fastpath.reference():
+            ref = fit_scanner(c.model, c.artefact_scan, c.prior, options, origin_prior=he.origin_prior)
+        if ref.nfev < 15:  # not the case this is about: the reference does not crawl here
+            continue
+        crawled += 1
+        fast = fit_scanner(c.model, c.artefact_scan, c.prior, options, origin_prior=he.origin_prior)
+        assert fast.nfev <= ref.nfev // 2, seed
+        np.testing.assert_array_equal(fast.kept, ref.kept)
+        assert (fast.n_grazing, fast.n_outliers, fast.rounds) == (ref.n_grazing, ref.n_outliers, ref.rounds)
+        assert [ch.passed for ch in fast.verdict.checks] == [ch.passed for ch in ref.verdict.checks]
+        np.testing.assert_allclose(fast.placement, ref.placement, rtol=0, atol=1e-9)
+    assert crawled >= 2, f"only {crawled} of the candidate seeds crawl in the reference: pick new ones"
 
 
 def test_stalled_exact_range_phase_gives_the_budget_answer(prepared, monkeypatch):

@@ -110,5 +110,6 @@ def test_chunked_products_equal_the_full_ones(rays, monkeypatch):
     np.testing.assert_allclose(g, J.T @ (w * r), rtol=1e-10, atol=1e-12 * np.abs(g).max())
     with fastpath.reference():  # the blocks of the reference kernel: bit for bit
         np.testing.assert_array_equal(cylinder_residuals(P, D, p, d, R)[0], r)
-    # the fused kernel (sqrt(u^2 + v^2) for hypot, reciprocals multiplied): residuals of ~1 mm to rounding
-    np.testing.assert_allclose(cylinder_residuals(P, D, p, d, R)[0], r, rtol=0, atol=1e-15 * R)
+    # the compiled pass (scalar dot products, sqrt(u^2 + v^2) for hypot): to rounding, amplified by the
+    # discriminant's sqrt on the rays that nearly graze (residuals up to 1 m along random rays)
+    np.testing.assert_allclose(cylinder_residuals(P, D, p, d, R)[0], r, rtol=1e-12, atol=1e-15 * R)

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bushing_pin.errors import InvalidParameter
+from bushing_pin.scan.cast_jit import cast_fans
 from bushing_pin.scan.noise import check_incidence_exponent, range_sigma_factor
 from bushing_pin.scene import Bushing
 
@@ -236,9 +237,9 @@ def take_profiles(
     generator's draws are taken in that order (noise, then dropout, per profile). The geometry of
     :func:`intersect_bushing` is cast for every ray of every profile in one pass, each profile's
     axis, origin and cap centre brought into its scanner frame first, so that a ray costs a few dot
-    products with its fixed fan direction (``(P, n)`` arrays; ``|u_perp|^2 = 1 - (u . d)^2`` for a unit
-    ray); the incidence cosines come from the same roots (``sqrt(disc) / radius``, the hit being on the
-    surface). Ranges agree to rounding.
+    products with its fixed fan direction (the compiled pass :func:`~bushing_pin.scan.cast_jit.cast_fans`;
+    ``|u_perp|^2 = 1 - (u . d)^2`` for a unit ray); the incidence cosines come from the same roots
+    (``sqrt(disc) / radius``, the hit being on the surface). Ranges agree to rounding.
 
     Args:
         rotations: ``(P, 3, 3)`` scanner rotations in the base frame.
@@ -264,24 +265,20 @@ def take_profiles(
     m = o - bushing.tip
     # d, y_perp and m in each scanner frame (R^T v): a ray's dot product is then with its fan direction
     local = np.einsum("pji,pkj->pki", R, np.stack([np.broadcast_to(d, y.shape), y_perp, m], axis=1))
-    ud, b, um = (local @ rays.T).transpose(1, 0, 2)  # (P, n) each: one batched product
-    a = 1.0 - ud * ud
-    c = (np.einsum("ij,ij->i", y_perp, y_perp) - bushing.radius**2)[:, None]
-    disc = b * b - a * c
-    with np.errstate(invalid="ignore", divide="ignore"):
-        root_cyl = np.sqrt(disc)
-        t_cyl = (-b - root_cyl) / a
-        s_hit = yd[:, None] + t_cyl * ud
-        ok_cyl = (disc >= 0) & (a > 1e-15) & (t_cyl > 0) & (s_hit >= bushing.s_tip) & (s_hit <= bushing.s_flange)
-    t_cyl = np.where(ok_cyl, t_cyl, np.inf)
-    disc_s = um * um - (np.einsum("ij,ij->i", m, m) - bushing.cap_radius**2)[:, None]
-    with np.errstate(invalid="ignore"):
-        root_sph = np.sqrt(disc_s)
-        t_sph = -um - root_sph
-    t_sph = np.where((disc_s >= 0) & (t_sph > 0), t_sph, np.inf)
-    t = np.minimum(t_cyl, t_sph).reshape(-1)
-    on_cylinder = (t_cyl <= t_sph).reshape(-1)
-    keep = np.isfinite(t) & (t >= settings.min_range) & (t <= settings.max_range)
+    t, on_cylinder, cos_all, keep = cast_fans(
+        np.ascontiguousarray(local),
+        np.ascontiguousarray(rays),
+        np.ascontiguousarray(yd),
+        np.einsum("ij,ij->i", y_perp, y_perp) - bushing.radius**2,
+        np.einsum("ij,ij->i", m, m) - bushing.cap_radius**2,
+        float(bushing.s_tip),
+        float(bushing.s_flange),
+        float(bushing.radius),
+        float(bushing.cap_radius),
+        float(settings.min_range),
+        float(settings.max_range),
+    )
+    t, on_cylinder, cos_all, keep = t.reshape(-1), on_cylinder.reshape(-1), cos_all.reshape(-1), keep.reshape(-1)
     if settings.dropout > 0:
         noise = np.zeros(P * n)
         for k in range(P):  # the generator's draws in take_profile's order
@@ -301,7 +298,7 @@ def take_profiles(
     cyl = on_cylinder[idx]
     # |u . n| at the entry: (b + t a) / R = -sqrt(disc) / R on the cylinder, (u . m + t) / r_cap = -sqrt(disc_s) / r_cap
     # on the cap (the hit lies on the surface): intersect_bushing's normals' cosines to rounding
-    cos_inc = np.where(cyl, root_cyl.reshape(-1)[idx] / bushing.radius, root_sph.reshape(-1)[idx] / bushing.cap_radius)
+    cos_inc = cos_all[idx]
     ranges = tk + noise[idx] * settings.range_sigma(cos_inc)
     returns = Profile(
         points=o[profile] + ranges[:, None] * u,

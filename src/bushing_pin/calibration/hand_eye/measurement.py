@@ -144,7 +144,8 @@ def simulate_artefact_scan(
     idx = np.flatnonzero(keep)
     profile, ray = np.divmod(idx, n)
     exact = t[idx]
-    return ArtefactScan(scanner, Q, station, profile, rays_s[ray], exact + noise[idx], exact)
+    rays = np.take(rays_s, ray, axis=0)  # several times quicker than rays_s[ray] on (K, 3), the same rows
+    return ArtefactScan(scanner, Q, station, profile, rays, exact + noise[idx], exact)
 
 
 def _sphere_ranges(R: np.ndarray, p: np.ndarray, rays: np.ndarray, sphere: SphereArtefact) -> np.ndarray:
@@ -258,7 +259,7 @@ class RangeModel:
     ) -> RangeModel:
         """The model of the returns ``rows`` of ``scan`` seen through ``model``'s scanner."""
         R, p = scanner_placements(model, scan.Q, scan.scanner)
-        return cls(R, p, scan.rays[rows], prior, scan.profile[rows])
+        return cls(R, p, np.take(scan.rays, rows, axis=0), prior, scan.profile[rows])  # take: quicker than [rows]
 
     @property
     def rays(self) -> np.ndarray:

@@ -164,8 +164,17 @@ class Chain:
         self.placements = np.array([model.jointPlacements[j].homogeneous for j in self.joint_ids])
         #: ``(M, 4, 4)`` nominal marker placements in their parent joint frames
         self.marker_nominal = np.array(frame_M)
-        self.base_nominal = np.eye(4) if base_nominal is None else np.asarray(base_nominal, float).reshape(4, 4)
+        self.base_nominal = (
+            np.eye(4) if base_nominal is None else np.ascontiguousarray(base_nominal, float).reshape(4, 4)
+        )
         self.nq = int(model.nq)
+        #: the compiled fast path's arguments: parents and marker joints as int64, (M, 7 n + 6) moving columns
+        self.parent_index, self.marker_parent_index = (
+            np.array(self.parents, np.int64),
+            np.array(self.marker_joint, np.int64),
+        )
+        moves = self.marker_support.astype(float)
+        self.marker_columns = np.hstack([np.repeat(moves, 6, axis=1), moves, np.ones((len(self.markers), 6))])
 
     @classmethod
     def from_manipulator(
