@@ -55,8 +55,8 @@ def test_no_issue_numbers_in_the_source():
 #: Layers, lowest first: a unit may import units of lower layers only (lazy and TYPE_CHECKING imports too).
 #: A unit is a top-level module, a sub-package, or a sub-package of ``calibration``.
 CORE = (
-    "errors units spatial decisions blas linalg order_statistics verdict magnitude io plotting processes fastpath jit "
-    "joint_names "
+    "errors units spatial decisions blas linalg order_statistics verdict magnitude io plotting processes fastpath "
+    "jit linalg_jit joint_names "
     "equipment_spec dimensions urdf_checks equipment urdf_read description kinematics model poe_batch poe "
     "kinematics_summary example_robots"
 ).split()

@@ -11,7 +11,9 @@ factor (same singular values, same dependencies).
 That factor is computed once per distinct regressor: :func:`r_factor` remembers the last few (keyed by the
 array's bytes, so a repeated call gets the same ``R``, bit for bit: the calibration's diagnosis ranks the same
 regressors the fit already ranked), and every factorisation runs on one BLAS thread (a few hundred rows: the
-threads cost more than they bring, and on a loaded machine they cost 10-100 x).
+threads cost more than they bring, and on a loaded machine they cost 10-100 x). The group-by-group pivoting
+runs compiled (:mod:`bushing_pin.linalg_jit`, the same columns in the same order); inside
+:func:`bushing_pin.fastpath.reference` the NumPy loops below.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from typing import cast
 
 import numpy as np
 
+from bushing_pin import fastpath
 from bushing_pin.blas import single_blas_thread
 from bushing_pin.decisions import TIE_RTOL, argbest
 
@@ -170,6 +173,13 @@ def _pivots(Rn: np.ndarray, rank: int, groups: np.ndarray | None, priority: Sequ
     """Indices (into ``Rn``'s columns) of ``rank`` independent columns, group by group when given."""
     if rank == 0:
         return np.zeros(0, dtype=int)
+    if fastpath.fast():  # group by group in one compiled pass (bushing_pin.linalg_jit)
+        from bushing_pin.linalg_jit import pivot_pass
+
+        order = {} if groups is None else {g: i for i, g in enumerate(dict.fromkeys(priority))}
+        names: list[str] = [""] * Rn.shape[1] if groups is None else groups.tolist()
+        rank_of = np.array([order.get(g, -1) for g in names], dtype=np.int64)
+        return pivot_pass(np.ascontiguousarray(Rn, dtype=float), rank_of, len(order), rank, 0.0)
     kept: list[int] = []
     if groups is not None:
         Qk = np.zeros((Rn.shape[0], 0))

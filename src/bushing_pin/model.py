@@ -13,8 +13,9 @@ in a :class:`~bushing_pin.kinematics.Kinematics` workspace.
 
 from __future__ import annotations
 
+import math
 import os
-from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Literal
 
@@ -25,33 +26,19 @@ from bushing_pin.description import default_urdf_path, render_urdf
 from bushing_pin.dimensions import Dimensions, ManipulatorSpec
 from bushing_pin.equipment import Equipment, read_equipment
 from bushing_pin.errors import InvalidParameter, MalformedFile, UnknownName
-from bushing_pin.kinematics import REFERENCE_FRAMES, Kinematics, ReferenceFrame
+from bushing_pin.kinematics import (  # JointInfo, joint_kind: re-exported
+    REFERENCE_FRAMES,
+    JointInfo,
+    Kinematics,
+    ReferenceFrame,
+    Workspace,
+    joint_kind,
+)
 from bushing_pin.urdf_checks import native_message, parse_urdf
 from bushing_pin.urdf_read import build_checked, read_urdf
 
 #: Name of the paper's tool frame (the lower hook's rope mouth).
 TOOL_FRAME = "hook_tcp"
-
-
-@dataclass(frozen=True)
-class JointInfo:
-    """One actuated joint.
-
-    Attributes:
-        name: joint name as in the URDF.
-        kind: ``"prismatic"`` or ``"revolute"``.
-        lower: lower limit (m or rad).
-        upper: upper limit (m or rad).
-        velocity: velocity limit (m/s or rad/s).
-        effort: effort limit (N or N m).
-    """
-
-    name: str
-    kind: str
-    lower: float
-    upper: float
-    velocity: float
-    effort: float
 
 
 class Manipulator:
@@ -88,8 +75,6 @@ class Manipulator:
         if model.nq != model.nv:
             raise InvalidParameter(f"{source}: only 1-DoF joints are supported (nq={model.nq}, nv={model.nv})")
         self.model = model
-        self._kin = Kinematics(model)
-        self.data = self._kin.data
         self.source = source
         self.urdf_xml = urdf_xml
         self.folder = folder
@@ -98,6 +83,20 @@ class Manipulator:
             None if urdf_xml is None else read_equipment(parse_urdf(urdf_xml, source), source)
         )
         self._geometry: dict[str, pin.GeometryModel] = {}
+        self._frame_ids: dict[str, int] = {}
+        self._indices: dict[str, int] = {}
+
+    _kin = Workspace()  # the workspace of the arm's own methods (a model only re-rooted never builds it)
+    _shared = Workspace()  # the hot loops' (:meth:`workspace`)
+
+    @property
+    def data(self) -> pin.Data:
+        """Pinocchio's data of this arm's methods (read it; do not hand it to Pinocchio)."""
+        return self._kin.data
+
+    def workspace(self) -> Kinematics:
+        """The arm's shared hot-loop workspace, built at first use (:class:`~bushing_pin.kinematics.Workspace`)."""
+        return self._shared
 
     # ----------------------------------------------------------------- loading
     @classmethod
@@ -202,12 +201,12 @@ class Manipulator:
         )
 
     # ------------------------------------------------------------------ names
-    @property
+    @cached_property
     def nq(self) -> int:
         """Number of joints (configuration size)."""
         return int(self.model.nq)
 
-    @property
+    @cached_property
     def joint_names(self) -> tuple[str, ...]:
         """Actuated joint names in configuration order."""
         return tuple(self.model.names[1:])
@@ -238,12 +237,19 @@ class Manipulator:
     @property
     def lower(self) -> np.ndarray:
         """Lower position limits, shape ``(nq,)`` (m or rad)."""
-        return np.array(self.model.lowerPositionLimit, dtype=float)
+        return self._limits[0].copy()
 
     @property
     def upper(self) -> np.ndarray:
         """Upper position limits, shape ``(nq,)`` (m or rad)."""
-        return np.array(self.model.upperPositionLimit, dtype=float)
+        return self._limits[1].copy()
+
+    @cached_property
+    def _limits(self) -> tuple[np.ndarray, np.ndarray, tuple[tuple[str, float, float], ...]]:
+        """Read once: the lower and upper limits (m, rad) and ``(name, lower, upper)`` of every joint."""
+        lo = np.array(self.model.lowerPositionLimit, dtype=float)
+        up = np.array(self.model.upperPositionLimit, dtype=float)
+        return lo, up, tuple(zip(self.joint_names, lo.tolist(), up.tolist()))
 
     @property
     def velocity_limit(self) -> np.ndarray:
@@ -256,9 +262,12 @@ class Manipulator:
         Raises:
             UnknownName: no such joint.
         """
-        if not self.model.existJointName(name):
-            raise UnknownName(f"unknown joint {name!r}; joints: {', '.join(self.joint_names)}")
-        return int(self.model.joints[self.model.getJointId(name)].idx_q)
+        index = self._indices.get(name)
+        if index is None:
+            if not self.model.existJointName(name):
+                raise UnknownName(f"unknown joint {name!r}; joints: {', '.join(self.joint_names)}")
+            index = self._indices[name] = int(self.model.joints[self.model.getJointId(name)].idx_q)
+        return index
 
     def frame_id(self, name: str) -> int:
         """Pinocchio frame id of ``name``.
@@ -266,12 +275,15 @@ class Manipulator:
         Raises:
             UnknownName: no such frame.
         """
-        if not self.model.existFrame(name):
-            raise UnknownName(
-                f"unknown frame {name!r}; frames include {TOOL_FRAME}, upper_hook, "
-                "lower_scanner, upper_scanner and every link"
-            )
-        return int(self.model.getFrameId(name))
+        fid = self._frame_ids.get(name)
+        if fid is None:  # looked up once per name (the model's frames are not renamed once it is wrapped)
+            if not self.model.existFrame(name):
+                raise UnknownName(
+                    f"unknown frame {name!r}; frames include {TOOL_FRAME}, upper_hook, "
+                    "lower_scanner, upper_scanner and every link"
+                )
+            fid = self._frame_ids[name] = int(self.model.getFrameId(name))
+        return fid
 
     # --------------------------------------------------------- configurations
     def check_configuration(self, q: np.ndarray, *, within_limits: bool = False) -> np.ndarray:
@@ -287,14 +299,13 @@ class Manipulator:
         arr = np.asarray(q, dtype=float)
         if arr.shape != (self.nq,):
             raise InvalidParameter(f"configuration must have shape ({self.nq},), got {arr.shape}")
-        if not np.all(np.isfinite(arr)):
-            raise InvalidParameter(f"configuration has NaN or inf: {arr.tolist()}")
+        values = arr.tolist()  # a few Python floats: cheaper to test than NumPy's reductions of 7 entries
+        if not all(map(math.isfinite, values)):
+            raise InvalidParameter(f"configuration has NaN or inf: {values}")
         if within_limits:
-            for info, value in zip(self.joints, arr):
-                if not info.lower - 1e-12 <= value <= info.upper + 1e-12:
-                    raise InvalidParameter(
-                        f"{info.name} = {value:.6g} is outside its limits [{info.lower:.6g}, {info.upper:.6g}]"
-                    )
+            for (name, lo, up), value in zip(self._limits[2], values):
+                if not lo - 1e-12 <= value <= up + 1e-12:
+                    raise InvalidParameter(f"{name} = {value:.6g} is outside its limits [{lo:.6g}, {up:.6g}]")
         return arr
 
     def neutral(self) -> np.ndarray:
@@ -386,13 +397,3 @@ class Manipulator:
         except KeyError as exc:
             raise UnknownName(f"{self.source} is not the bushing manipulator: no joint {exc}") from None
         return Dimensions(h1=float(h1), h5=float(h5), d5=float(d5), d6=float(d6), a7=float(a7), d7=float(d7))
-
-
-def joint_kind(joint: pin.JointModel) -> str:
-    """``"revolute"`` or ``"prismatic"`` for a 1-DoF Pinocchio joint model."""
-    short = joint.shortname()
-    if short.startswith("JointModelR"):
-        return "revolute"
-    if short.startswith("JointModelP"):
-        return "prismatic"
-    raise InvalidParameter(f"unsupported joint type {short}")

@@ -91,3 +91,26 @@ def test_sphere_kernels_match_reference(seed, radius, ratio, spread, shuffled, s
         assert np.all(np.abs(H[i] - Jk.T @ Jk) <= bound)
         bound = np.sum(rk * sk * np.abs(fk)) + TOL * EPS * n * np.sum(sk * np.abs(fk))
         assert np.all(np.abs(g[i] - Jk.T @ fk) <= bound)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), radius=st.floats(0.02, 0.15), ratio=st.floats(1.5, 20.0))
+def test_planar_fan_sums_are_the_general_ones(seed, radius, ratio) -> None:
+    """A fan in the scanner's x-z plane (``u_y = 0``): the sums without ``z_2`` are the general ones, bit for bit."""
+    model, _, rng = _scene(seed, radius, ratio, 0.3, False)
+    rays = model.rays.copy()
+    rays[:, 1] = 0.0
+    rays /= np.linalg.norm(rays, axis=1, keepdims=True)
+    planar = RangeModel(model.R, model.p, rays, model.prior, model.profile)
+    kernel = planar.kernel
+    assert kernel is not None and kernel.planar
+    x = rng.normal(size=9) * 1e-3
+    f = rng.normal(size=len(rays))
+    fast = kernel.normal_sums(x, f)
+    kernel.planar = False
+    kernel._xn = None  # not the cached sums
+    general = kernel.normal_sums(x, f)
+    for a, b in zip(fast, general, strict=True):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(fast[3], fast[1].sum(axis=0))  # the sums over the profiles, in their order
+    np.testing.assert_array_equal(fast[4], fast[2].sum(axis=0))

@@ -66,3 +66,40 @@ def test_the_cast_examples_return_points():
     """Not vacuous: most examples of the comparison above returned points (run after it)."""
     if _HITS:
         assert sum(h > 0 for h in _HITS) > len(_HITS) // 2
+
+
+@settings(max_examples=40, deadline=None)
+@given(placements(), st.floats(0.0, 1e-3), st.tuples(unit, unit, unit), st.tuples(unit, unit, unit))
+def test_returns_placed_through_the_model_are_the_sweep_reference(placed, sigma, turn, shift):
+    """Ranges cast by the true scanner, placed where the model puts it: the reference's ``mMt`` applied per profile."""
+    import pinocchio as pin
+
+    from bushing_pin.scan.profiler import cast_returns
+    from bushing_pin.scan.sweep import _through
+
+    R, o, bushing = placed
+    prof = ProfilerSettings(n_points=101, min_range=0.0, max_range=2.0, sigma=sigma)
+    # the model's belief: every placement off by one small rigid motion (a calibration's millimetres)
+    delta = pin.SE3(pin.exp3(0.01 * np.asarray(turn)), 0.005 * np.asarray(shift))
+    model = [delta * pin.SE3(R[k], o[k]) for k in range(len(R))]
+    Rm, om = np.array([m.rotation for m in model]), np.array([m.translation for m in model])
+    profile, ray, ranges, true_ranges, points, true_points, directions, _, _, hits = cast_returns(
+        R, o, bushing, prof, np.random.default_rng(4), placed=(Rm, om)
+    )
+    gen = np.random.default_rng(4)
+    one = []
+    for k in range(len(R)):
+        p = take_profile(R[k], o[k], bushing, prof, gen)
+        one.append(_through(p, model[k] * pin.SE3(R[k], o[k]).inverse()))
+    assert hits.tolist() == [len(p.points) for p in one]
+    np.testing.assert_array_equal(profile, np.repeat(np.arange(len(R)), hits))
+    np.testing.assert_array_equal(ray, np.concatenate([p.ray_index for p in one]))
+    ref_true = np.concatenate([p.points - (p.ranges - p.true_ranges)[:, None] * p.directions for p in one])
+    for got, name, ref in (
+        (ranges, "ranges", np.concatenate([p.ranges for p in one])),
+        (true_ranges, "true_ranges", np.concatenate([p.true_ranges for p in one])),
+        (points, "points", np.concatenate([p.points for p in one])),
+        (true_points, "true_points", ref_true),
+        (directions, "directions", np.concatenate([p.directions for p in one])),
+    ):
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12, err_msg=name)

@@ -20,8 +20,8 @@ from bushing_pin.scan.cylinder_model import (
     perp_basis,
     ray_figures,
     residual_and_jacobian,
-    staged_normal_equations,
 )
+from tests.scan.test_cylinder_kernels import _kept_rows
 
 RTOL = 1e-12
 unit = st.floats(-1.0, 1.0, allow_nan=False)
@@ -72,8 +72,7 @@ def test_compiled_pass_is_the_reference_to_rounding(problem, rays, weighted):
     with fastpath.reference():
         r0, J0, cos0, _ = residual_and_jacobian(P, D, p, d, R)
         cost0, A0, g0, _ = normal_equations(P, D, w, p, d, R)
-    cost, finish = staged_normal_equations(P, D, w, p, d, R, keep_rows=True)
-    _, A, g, _, (r, JT) = finish()
+    cost, A, g, r, JT = _kept_rows(P, D, w, p, d, R)
     length = max(R, float(np.abs(P - p).max()))  # the coordinates' scale: a residual's rounding
     weight = float(np.sum(w)) if w is not None else float(len(P))
     jmax = float(np.abs(J0).max())

@@ -14,13 +14,15 @@ from hypothesis import strategies as st
 
 from bushing_pin import fastpath
 from bushing_pin.order_statistics import partition_median, partition_quantile
+from bushing_pin.scan.cylinder_jit import evaluate, row_sums
+from bushing_pin.scan.cylinder_lm import Lm
 from bushing_pin.scan.cylinder_model import (
     cylinder_residuals,
     facing,
     normal_equations,
+    perp_basis,
     ray_figures,
     staged_normal_equations,
-    weighted_normal_equations,
 )
 from tests.scan.clouds import profiler_cloud
 
@@ -62,27 +64,49 @@ def _problem(rays: bool, seed: int = 3):
     return P, D, w, cloud.point + 0.001, cloud.direction, cloud.radius * 1.01
 
 
+def _kept_rows(P, D, w, p, d, R):
+    """The compiled pass with the rows kept: ``(cost, A, g, r (n,), J^T (5, n))``."""
+    n = len(P)
+    r, JT, none = np.empty(n), np.empty((5, n)), np.empty(0)
+    B = np.array([*perp_basis(d), d])
+    D = np.empty((0, 3)) if D is None else D
+    w = none if w is None else w
+    cost, A, g = evaluate(P, D, w, p, B, R, True, True, False, r, np.empty(n), JT, none, none)
+    return cost, A, g, r, JT
+
+
 @pytest.mark.parametrize("rays", [False, True], ids=["radial", "range"])
 @pytest.mark.parametrize("weighted", [False, True])
-def test_staged_and_reweighted_evaluations_are_the_normal_equations(rays, weighted):
+def test_kept_and_reweighted_rows_are_the_normal_equations(rays, weighted):
+    """The rows a compiled solve keeps, weighted anew, give a fresh evaluation's figures bit for bit."""
     P, D, w, p, d, R = _problem(rays)
     w = w if weighted else None
-    cost, A, g, basis = normal_equations(P, D, w, p, d, R)
-    c2, finish = staged_normal_equations(P, D, w, p, d, R, keep_rows=True)
-    assert c2 == cost  # the cost before the Jacobian: the same float
-    c3, A3, g3, basis3, (r_u, JT_u) = finish()
+    cost, A, g, _ = normal_equations(P, D, w, p, d, R)
+    c3, A3, g3, r_u, JT_u = _kept_rows(P, D, w, p, d, R)
     assert c3 == cost
     np.testing.assert_array_equal(A3, A)
     np.testing.assert_array_equal(g3, g)
-    assert all(np.array_equal(a, b) for a, b in zip(basis3, basis))
     np.testing.assert_array_equal(r_u, cylinder_residuals(P, D, p, d, R)[0])  # the unweighted rows were kept
     # new weights on the kept rows: what a fresh evaluation with them gives
     w2 = np.random.default_rng(9).uniform(0.1, 3.0, len(P))
-    c4, A4, g4, _ = weighted_normal_equations(r_u, JT_u, w2, basis)
+    c4, A4, g4 = row_sums(r_u, JT_u, w2)
     c5, A5, g5, _ = normal_equations(P, D, w2, p, d, R)
     assert c4 == c5
     np.testing.assert_array_equal(A4, A5)
     np.testing.assert_array_equal(g4, g5)
+
+
+def test_solve_from_kept_rows_is_the_fresh_solve():
+    """A run that starts from the rows the residuals kept is the run from a fresh evaluation, bit for bit."""
+    P, _, w, p, d, R = _problem(False)
+    kept = Lm(P, None, None, P.mean(axis=0), 1.0, keep_rows=True)
+    np.testing.assert_array_equal(kept.residuals(p, d, R), cylinder_residuals(P, None, p, d, R)[0])
+    kept.w = w
+    fresh = Lm(P, None, w, P.mean(axis=0), 1.0)
+    a, b = kept.run(p, d, R, 20), fresh.run(p, d, R, 20)
+    assert a[3:6] == b[3:6]
+    for x, y in zip((*a[:3], *a[6]), (*b[:3], *b[6])):
+        np.testing.assert_array_equal(x, y)
 
 
 def test_staged_evaluation_off_the_fast_path_is_the_reference():

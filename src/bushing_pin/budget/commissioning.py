@@ -224,10 +224,11 @@ def tracker_model(chain: Chain, layout: ParameterLayout, x: np.ndarray, source: 
     commissioning's tracker only.
     """
     model, base = perturbed_model(chain, layout, x)
-    for k, frame in enumerate(model.frames):
-        if frame.name == TRACKER_FRAME:
-            frame.name = f"{TRACKER_FRAME}_nominal"
-            model.frames[k] = frame
+    while model.existFrame(TRACKER_FRAME):  # every frame of that name
+        k = model.getFrameId(TRACKER_FRAME)
+        frame = model.frames[k]
+        frame.name = f"{TRACKER_FRAME}_nominal"
+        model.frames[k] = frame
     model.addFrame(pin.Frame(TRACKER_FRAME, 0, 0, base.inverse(), pin.FrameType.OP_FRAME))
     return Manipulator(model, source).rooted_at(TRACKER_FRAME)
 

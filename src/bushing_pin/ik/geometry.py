@@ -216,7 +216,7 @@ class _Scratch:
     """
 
     def __init__(self, arm: Manipulator) -> None:
-        self.kin = arm.kinematics()
+        self.kin = arm.workspace()  # every use reads what it needs before it returns
         self.model, self.data = self.kin.model, self.kin.data
         self.fid = arm.frame_id(TOOL_FRAME)
         self.exact = True
@@ -229,6 +229,11 @@ class _Scratch:
         if not self.model.existFrame(UPPER_HOOK_FRAME):
             raise InvalidParameter(f"the model has no frame {UPPER_HOOK_FRAME!r}")
         return int(self.model.getFrameId(UPPER_HOOK_FRAME))
+
+    @cached_property
+    def bMo(self) -> pin.SE3:
+        """The model's world in :data:`BASE_FRAME`, ``oMbase^-1`` (read after :func:`_build` set ``oMbase``)."""
+        return self.oMbase.inverse()
 
     def placement(self, q: np.ndarray) -> pin.SE3:
         """``oMtool`` at ``q`` from Pinocchio."""
@@ -354,15 +359,33 @@ def _approximate_geometry(arm: Manipulator, scratch: _Scratch) -> ArmGeometry:
     )
 
 
+#: The configurations :func:`_deviation` compares at (m, rad): q = 0 and four fixed random ones.
+_PROBES: tuple[tuple[float, ...], ...] = tuple(
+    tuple(row) for row in np.vstack([np.zeros(7), np.random.default_rng(7).uniform(-1.0, 1.0, (4, 7))]).tolist()
+)
+
+
 def _deviation(geo: ArmGeometry, scratch: _Scratch, oMbase: pin.SE3) -> float:
-    """Largest difference between the closed form (in ``oMbase``) and Pinocchio's FK at a few configurations."""
-    rng = np.random.default_rng(7)
+    """Largest difference between the closed form (in ``oMbase``) and Pinocchio's FK at a few configurations.
+
+    The closed form of :meth:`ArmGeometry.fk` and ``R = Rz(theta4) Rx(theta5)`` in Python floats, one
+    configuration of :data:`_PROBES` at a time.
+    """
     bMo = oMbase.inverse()
+    a7, d5, H, k = geo.a7, geo.d5, geo.H, geo.k
     err = 0.0
-    for q in np.vstack([np.zeros(7), rng.uniform(-1.0, 1.0, (4, 7))]):
-        oMf = bMo * scratch.placement(q)
-        p, _ = geo.fk(q)
+    for q in _PROBES:
+        oMf = bMo * scratch.placement(np.array(q))
+        t, Rf = oMf.translation.tolist(), oMf.rotation.tolist()
         c4, s4, c5, s5 = math.cos(q[3]), math.sin(q[3]), math.cos(q[4]), math.sin(q[4])
-        R = np.array([[c4, -s4 * c5, s4 * s5], [s4, c4 * c5, -c4 * s5], [0.0, s5, c5]])
-        err = max(err, float(np.abs(oMf.translation - p).max()), float(np.abs(oMf.rotation - R).max()))
+        L = k + q[I_BOOM] - q[I_HOOK]
+        b = (-s4 * c5, c4 * c5, s5)
+        p = (
+            q[I_HOR] - a7 * c4 + d5 * s4 + L * b[0],
+            q[I_LONG] - a7 * s4 - d5 * c4 + L * b[1],
+            q[I_LIFT] + H + L * b[2],
+        )
+        R = ((c4, -s4 * c5, s4 * s5), (s4, c4 * c5, -c4 * s5), (0.0, s5, c5))
+        for i in range(3):
+            err = max(err, abs(t[i] - p[i]), *(abs(Rf[i][j] - R[i][j]) for j in range(3)))
     return err

@@ -73,9 +73,9 @@ def _spacing(arm: Manipulator, j: int, t7: float) -> float:
     q = np.zeros(arm.nq)
     q[j] = t7
     scratch.kin.forward(q)
-    a = scratch.kin.frame(scratch.fid).translation
-    b = scratch.kin.frame(scratch.upper_fid).translation
-    return float(np.linalg.norm(b - a))
+    a0, a1, a2 = scratch.kin.frame(scratch.fid).translation.tolist()
+    b0, b1, b2 = scratch.kin.frame(scratch.upper_fid).translation.tolist()
+    return math.sqrt((b0 - a0) ** 2 + (b1 - a1) ** 2 + (b2 - a2) ** 2)
 
 
 def _spacing_line(arm: Manipulator, j: int) -> tuple[float, float]:

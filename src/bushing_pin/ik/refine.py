@@ -68,7 +68,7 @@ def widened(geo: ArmGeometry, slack: float = SEED_SLACK) -> ArmGeometry:
 
 def to_base(scratch: _Scratch, p: list[float], b: list[float]) -> tuple[list[float], list[float]]:
     """Target position (m) and unit direction from the model's world into ``base_link``."""
-    bMo = scratch.oMbase.inverse()
+    bMo = scratch.bMo
     return (bMo.act(np.asarray(p)).tolist(), (bMo.rotation @ np.asarray(b)).tolist())
 
 

@@ -44,6 +44,8 @@ from bushing_pin.load.beam import (
     Section,
     tip_compliance_basis,
 )
+from bushing_pin.load.compliance_jit import compliance_times as _compliance_times
+from bushing_pin.load.compliance_jit import segment_springs
 from bushing_pin.load.loadcase import HOOK_FRAMES
 from bushing_pin.model import Manipulator
 from bushing_pin.spatial import hat
@@ -122,10 +124,11 @@ class ComplianceGeometry:
 def compliance_geometry(arm: Manipulator, q: np.ndarray) -> ComplianceGeometry:
     """Jacobians of every virtual joint for both hooks at ``q`` (small-deflection, undeformed arm).
 
-    One pass of the joints' Jacobians in a workspace of the arm's own (kept with the arm's constants: the
-    joints' ids, the boom's axis, its head's placement), both hook Jacobians read from it, the four segments'
-    frames and spring Jacobians built at once (the operations of :func:`_compliance_geometry_reference`, which
-    runs inside :func:`bushing_pin.fastpath.reference`; the numbers agree to rounding).
+    One pass of the joints' Jacobians in the arm's shared workspace (kept with the arm's constants: the
+    joints' ids, the boom's axis, its head's offset), both hook Jacobians read from it, the four segments'
+    frames and spring Jacobians built in one compiled pass (:func:`~bushing_pin.load.compliance_jit.segment_springs`:
+    the operations of :func:`_compliance_geometry_reference`, which runs inside
+    :func:`bushing_pin.fastpath.reference`; the numbers agree to rounding).
 
     Raises:
         InvalidParameter: a segment of zero (cross arm, hook boom) or negative (boom) length at ``q``.
@@ -140,39 +143,19 @@ def compliance_geometry(arm: Manipulator, q: np.ndarray) -> ComplianceGeometry:
     low_hook, up_hook = (kin.frame(fid).translation for fid in const.fids)
     for k, fid in enumerate(const.fids):
         J[6 * k : 6 * k + 6] = kin.frame_jacobian_after(fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-    oMl, oMb = kin.joint(const.jl), kin.joint(const.jb)
-    head0 = (oMl * const.head_offset).translation  # luffing-boom tip (theta6 = 0)
-    head = oMb.translation
-    Rb = oMb.rotation
-    boom_axis = Rb @ const.boom_axis
-    z_l = Rb[:, 2]
-    roots = np.array([oMl.translation, head0, head, up_hook])  # (4, 3) in SEGMENTS order
-    tips = np.array([head0, head, up_hook, low_hook])
-    span = tips - roots
-    along = span[:2] @ boom_axis  # the boom's segments: along its axis (theta6 >= 0)
-    free = np.sqrt(np.einsum("ij,ij->i", span[2:], span[2:]))  # the others: their span's length
-    if along.min() < -1e-9 or free.min() < 1e-9:
-        bad = int(np.argmin(along)) if along.min() < -1e-9 else 2 + int(np.argmin(free))
-        length = along[bad] if bad < 2 else free[bad - 2]
+    G, lengths, axes, tips, bad, length = segment_springs(
+        kin.joint(const.jl).homogeneous,
+        kin.joint(const.jb).homogeneous,
+        np.array(low_hook),
+        np.array(up_hook),
+        const.head_offset,
+        const.boom_axis,
+        const.loads,
+    )
+    if bad >= 0:
         kind = "negative length" if bad < 2 else "zero length"
         raise InvalidParameter(f"segment {SEGMENTS[bad]} has {kind} {length:.4g} m at q = {qa.tolist()}")
-    a = np.concatenate([np.array([boom_axis, boom_axis]), span[2:] / free[:, None]])
-    lengths = np.concatenate([np.maximum(along, 0.0), free])
-    u = z_l - (a @ z_l)[:, None] * a
-    u /= np.sqrt(np.einsum("ij,ij->i", u, u))[:, None]
-    w = a[:, _NEXT] * u[:, _LAST] - a[:, _LAST] * u[:, _NEXT]  # a x u, row by row
-    axes = np.array([a, u, w]).transpose(1, 2, 0)  # (4, 3, 3) columns a, u, w
-    points = np.array([low_hook, up_hook])  # HOOK_FRAMES order
-    arms = -hat(points[None, :, :] - tips[:, None, :]) @ axes[:, None]  # (4, 2, 3, 3)
-    G_all = np.zeros((len(SEGMENTS), 2, 2, 3, 2, 3))  # segment, hook, [v; w] rows, [d; phi] columns
-    G_all[:, :, 0, :, 0] = axes[:, None]
-    G_all[:, :, 0, :, 1] = arms
-    G_all[:, :, 1, :, 1] = axes[:, None]
-    G_all *= const.loads[:, :, None, None, None, None]
-    return ComplianceGeometry(qa, J, G_all.reshape(len(SEGMENTS), 12, 6), lengths, axes, tips)
-
-
-_NEXT, _LAST = [1, 2, 0], [2, 0, 1]  # the cross product's index rotations
+    return ComplianceGeometry(qa, J, G, lengths, axes, tips)
 
 
 @dataclass(frozen=True)
@@ -183,7 +166,7 @@ class _ArmConstants:
     jl: int
     jb: int
     fids: tuple[int, int]
-    head_offset: pin.SE3
+    head_offset: np.ndarray  # (3,) the boom joint's origin in the luffing joint's frame (m)
     boom_axis: np.ndarray
     loads: np.ndarray  # (4, 2) 1.0 where segment s carries hook k
 
@@ -194,8 +177,8 @@ _CONSTANTS: weakref.WeakKeyDictionary[Manipulator, _ArmConstants] = weakref.Weak
 def _arm_constants(arm: Manipulator) -> _ArmConstants:
     """The arm's :class:`_ArmConstants`, built on first use and kept while the arm lives.
 
-    Its workspace is private (the arm's own is not written) and reused by every call on this arm: like the arm's
-    own methods, one thread at a time (the Monte Carlo runs processes, not threads).
+    Its workspace is the arm's shared one (:meth:`~bushing_pin.model.Manipulator.workspace`; the arm's own data
+    is not written), reused by every call on this arm: one thread at a time (the Monte Carlo runs processes).
     """
     const = _CONSTANTS.get(arm)
     if const is None or const.kin.model is not arm.model:
@@ -204,7 +187,13 @@ def _arm_constants(arm: Manipulator) -> _ArmConstants:
         fids = (arm.frame_id(HOOK_FRAMES[0]), arm.frame_id(HOOK_FRAMES[1]))
         loads = np.array([[float(f in SEGMENT_LOADS[s]) for f in HOOK_FRAMES] for s in SEGMENTS])
         const = _ArmConstants(
-            arm.kinematics(), jl, jb, fids, pin.SE3(model.jointPlacements[jb]), _prismatic_axis(model, jb), loads
+            arm.workspace(),
+            jl,
+            jb,
+            fids,
+            np.array(model.jointPlacements[jb].translation, dtype=float),
+            _prismatic_axis(model, jb),
+            loads,
         )
         _CONSTANTS[arm] = const
     return const
@@ -373,15 +362,17 @@ class StiffnessModel:
     def compliance_times(self, geometry: ComplianceGeometry, wrench: np.ndarray) -> np.ndarray:
         """``(12,)`` deflection twists ``[d (m); phi (rad)]`` of the stacked hook wrenches (N, N m; base axes).
 
-        ``J C J^T w`` without the ``(12, 12)`` matrix (each spring's Jacobian applied to ``w`` and back):
-        :meth:`cartesian_compliance` times ``wrench``, to rounding.
+        ``J C J^T w`` without the ``(12, 12)`` matrix (each spring's Jacobian applied to ``w`` and back, compiled:
+        :func:`bushing_pin.load.compliance_jit.compliance_times`): :meth:`cartesian_compliance` times ``wrench``,
+        to rounding.
         """
-        Jq, G = geometry.joint_jacobian, geometry.segment_jacobians
-        nj = Jq.shape[1]
-        out = Jq @ (self.theta[:nj] * (wrench @ Jq))
-        load = np.einsum("sij,i->sj", G, wrench)  # (4, 6) each segment tip's wrench in its axes
-        twist = np.einsum("sjk,sk->sj", _tip_matrices(geometry.segment_lengths, self.theta[nj:]), load)
-        return out + np.einsum("sij,sj->i", G, twist)
+        return _compliance_times(
+            np.ascontiguousarray(geometry.joint_jacobian, dtype=float),
+            self.theta,
+            np.ascontiguousarray(geometry.segment_jacobians, dtype=float),
+            np.ascontiguousarray(geometry.segment_lengths, dtype=float),
+            np.ascontiguousarray(wrench, dtype=float),
+        )
 
     def deflections(self, arm: Manipulator, Q: np.ndarray, wrenches: np.ndarray) -> np.ndarray:
         """Deflections along a path: ``Q`` ``(N, 7)`` -> ``(N, 2, 6)``; wrenches ``(2, 6)`` or ``(N, 2, 6)``."""

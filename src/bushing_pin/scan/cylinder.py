@@ -54,18 +54,16 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from bushing_pin.errors import ConvergenceError, DegenerateInput, InvalidParameter
-from bushing_pin.scan.cylinder_checks import check_fit
+from bushing_pin.scan.cylinder_checks import MIN_POINTS, check_fit, check_inputs
 from bushing_pin.scan.cylinder_init import candidate_starts, hint_start
 from bushing_pin.scan.cylinder_lm import GTOL, STALL, Lm, normalised_range_and_facing, polish, robust_scale
 from bushing_pin.scan.cylinder_model import cylinder_residuals, facing_blocks, perp_basis
-from bushing_pin.scan.cylinder_start import HINT_SLACK, hint_cost, refine_starts
-from bushing_pin.scan.noise import check_incidence_exponent, range_sigma_factor
+from bushing_pin.scan.cylinder_start import HINT_SLACK, answer_figures, hint_cost, refine_starts
+from bushing_pin.scan.noise import range_sigma_factor
 from bushing_pin.verdict import Verdict, judge, warn
 
 __all__ = ["EXACT_BUDGET", "MIN_POINTS", "CylinderFit", "fit_cylinder", "range_sigma_factor"]
 
-#: Fewest points accepted by :func:`fit_cylinder` (5 parameters + redundancy).
-MIN_POINTS = 10
 #: Iterations the exact range cost gets before it counts as too rough (virtual scans need 3-5, the
 #: real can 18; the stereo mug's grazing silhouette never converges) and the first-order form is used.
 EXACT_BUDGET = 30
@@ -122,17 +120,20 @@ class CylinderFit:
     @property
     def direction_se(self) -> float:
         """Standard error of the axis direction: RMS angle (rad), ``sqrt(var t1 + var t2)``."""
-        return float(np.sqrt(self.covariance[0, 0] + self.covariance[1, 1]))
+        with np.errstate(invalid="ignore"):  # nan for a variance rounding left negative (singular fit)
+            return float(np.sqrt(self.covariance[0, 0] + self.covariance[1, 1]))
 
     @property
     def point_se(self) -> float:
         """Standard error of the axis position at the centroid: RMS distance (m)."""
-        return float(np.sqrt(self.covariance[2, 2] + self.covariance[3, 3]))
+        with np.errstate(invalid="ignore"):  # nan for a variance rounding left negative (singular fit)
+            return float(np.sqrt(self.covariance[2, 2] + self.covariance[3, 3]))
 
     @property
     def radius_se(self) -> float:
         """Standard error of the radius (m)."""
-        return float(np.sqrt(self.covariance[4, 4]))
+        with np.errstate(invalid="ignore"):  # nan for a variance rounding left negative (singular fit)
+            return float(np.sqrt(self.covariance[4, 4]))
 
     def distance_to_axis(self, points: np.ndarray) -> np.ndarray:
         """Distance of ``(N, 3)`` points to the fitted axis line: ``(N,)`` (m)."""
@@ -161,32 +162,6 @@ class CylinderFit:
             "relative_gradient": self.relative_gradient,
             "verdict": None if self.verdict is None else self.verdict.to_dict(),
         }
-
-
-def _check_inputs(points, directions, trim, max_iterations, incidence_exponent):
-    pts = np.asarray(points, dtype=float)
-    if pts.ndim != 2 or pts.shape[1] != 3:
-        raise InvalidParameter(f"points must have shape (N, 3), got {pts.shape}")
-    if not np.all(np.isfinite(pts)):
-        bad = int(np.argwhere(~np.isfinite(pts).all(axis=1))[0, 0])
-        raise InvalidParameter(f"points must be finite; point {bad} is {pts[bad].tolist()}")
-    if len(pts) < MIN_POINTS:
-        raise DegenerateInput(f"a cylinder fit needs at least {MIN_POINTS} points, got {len(pts)}")
-    dirs = None
-    if directions is not None:
-        dirs = np.asarray(directions, dtype=float)
-        if dirs.shape != pts.shape or not np.all(np.isfinite(dirs)):
-            raise InvalidParameter(f"directions must be finite with the shape of points {pts.shape}, got {dirs.shape}")
-        norms = np.linalg.norm(dirs, axis=1)
-        if np.any(norms < 1e-12):
-            raise InvalidParameter(f"direction {int(np.argmin(norms))} is zero; ray directions must be non-zero")
-        dirs = dirs / norms[:, None]
-    if not np.isfinite(trim) or trim < 2.0:
-        raise InvalidParameter(f"trim = {trim!r} must be >= 2 (robust standard deviations)")
-    if max_iterations < 1:
-        raise InvalidParameter(f"max_iterations = {max_iterations!r} must be >= 1")
-    check_incidence_exponent(incidence_exponent)
-    return pts, dirs
 
 
 def fit_cylinder(
@@ -251,7 +226,7 @@ def fit_cylinder(
         ConvergenceError: the polish did not meet its stopping rule within ``max_iterations``.
         Untrustworthy: a self-check failed (and not ``accept_suspect``).
     """
-    pts, dirs = _check_inputs(points, directions, trim, max_iterations, incidence_exponent)
+    pts, dirs = check_inputs(points, directions, trim, max_iterations, incidence_exponent)
     if residual not in (None, "radial", "range", "range, first order"):
         raise InvalidParameter(f"residual must be 'range', 'range, first order' or None, got {residual!r}")
     if noise is not None and not (np.isfinite(noise) and 0 < noise < 1.0):
@@ -273,7 +248,7 @@ def fit_cylinder(
         if hinted is not None:
             return replace(hinted[0], verdict=judge("cylinder fit", hinted[1]))
     starts = candidate_starts(pts, centroid, extent, axis_hint)
-    fit, checks = _fit_from(pts, dirs, prof, starts, centroid, extent, opts)
+    fit, checks, _ = _fit_from(pts, dirs, prof, starts, centroid, extent, opts)
     verdict = judge("cylinder fit", checks, accept_suspect=accept_suspect, on_suspect=on_suspect)
     return replace(fit, verdict=verdict)
 
@@ -299,19 +274,25 @@ def _hinted(pts, dirs, prof, centroid, extent, axis_hint, opts: _Options):
         starts = hint_start(pts, centroid, extent, axis_hint)
         if not starts:
             return None
-        fit, checks = _fit_from(pts, dirs, prof, starts, centroid, extent, opts)
+        fit, checks, figures = _fit_from(pts, dirs, prof, starts, centroid, extent, opts)
     except (ConvergenceError, DegenerateInput):
         return None  # the full search decides (and raises what it raises)
     if not all(c.passed for c in checks):
         return None
     assert opts.noise is not None
     inner = fit.inner if fit.inner is not None else np.zeros(len(pts), dtype=bool)
-    cost = hint_cost(pts, dirs, inner, fit.point, fit.direction, fit.radius, opts.incidence_exponent, opts.noise)
+    cost = hint_cost(
+        pts, dirs, inner, fit.point, fit.direction, fit.radius, opts.incidence_exponent, opts.noise, figures
+    )
     return (fit, checks) if cost <= HINT_SLACK else None
 
 
 def _fit_from(pts, dirs, prof, starts, centroid, extent, opts: _Options):
-    """Steps 2-5 of the module docstring from the candidate ``starts``: ``(fit without verdict, checks)``."""
+    """Steps 2-5 of the module docstring from the candidate ``starts``: ``(fit without verdict, checks, figures)``.
+
+    ``figures``: every point's radial residual and entry cosine at the answer (``None`` without rays) for
+    :func:`~bushing_pin.scan.cylinder_start.hint_cost` (the fast path; else ``None``).
+    """
     robust, trim, max_iterations = opts.robust, opts.trim, opts.max_iterations
     reference_direction, incidence_exponent, residual = opts.reference_direction, opts.incidence_exponent, opts.residual
     n = len(pts)
@@ -391,7 +372,8 @@ def _fit_from(pts, dirs, prof, starts, centroid, extent, opts: _Options):
         cov = s2 * np.linalg.inv(JtJ)
     except np.linalg.LinAlgError as exc:
         raise DegenerateInput(f"singular normal matrix at the solution ({exc})") from exc
-    radial, _ = cylinder_residuals(P, None, p, d, R)
+    figures = answer_figures(pts, dirs, p, d, R)  # the fast path: every point's, the inliers' among them
+    radial = figures[0][inliers] if figures is not None else cylinder_residuals(P, None, p, d, R)[0]
     e1, e2 = perp_basis(d)  # the basis of the last linearisation
     fit = CylinderFit(
         point=p,
@@ -411,4 +393,4 @@ def _fit_from(pts, dirs, prof, starts, centroid, extent, opts: _Options):
         n_inner=0 if inner is None else int(inner.sum()),
         inner=inner,
     )
-    return fit, check_fit(fit, P, radial, None if prof is None else prof[inliers], opts.noise, s2)
+    return fit, check_fit(fit, P, radial, None if prof is None else prof[inliers], opts.noise, s2), figures

@@ -1,5 +1,7 @@
 """Self-checks of a cylinder fit (:mod:`bushing_pin.verdict`): is the answer one to act on?
 
+Also the fit's input checks (:func:`check_inputs`). The self-checks:
+
 * **convergence**: the polish met its stopping rule at a relative gradient of at most
   :data:`MAX_GRADIENT` (``"exact"``: residuals at rounding level);
 * **standard errors against the size of what they estimate**: radius and axis position against the
@@ -21,11 +23,16 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from bushing_pin import fastpath
+from bushing_pin.errors import DegenerateInput, InvalidParameter
+from bushing_pin.scan.cylinder_cells_jit import cells
+from bushing_pin.scan.noise import check_incidence_exponent
 from bushing_pin.verdict import Check, convergence, document, group_structure, relative_se, variance_factor
 
 if TYPE_CHECKING:
     from bushing_pin.scan.cylinder import CylinderFit
 
+#: Fewest points accepted by :func:`~bushing_pin.scan.cylinder.fit_cylinder` (5 parameters + redundancy).
+MIN_POINTS = 10
 #: Largest relative gradient at the answer (the LM solve's own minimum rule is 1e-8 .. 1e-7).
 MAX_GRADIENT = 1e-6
 #: Largest standard error of the radius and of the axis position, relative to the radius.
@@ -74,16 +81,16 @@ document(
 def _cells(fit, P: np.ndarray, profiles: np.ndarray | None) -> np.ndarray:
     """Cell index of each inlier: arc sector x (profile or axial slice)."""
     e1, e2 = fit.basis
+    if fastpath.fast():  # the unit vectors' mean direction and the angles from it, compiled
+        B = np.array([e1, e2, fit.direction], dtype=float)
+        P = np.ascontiguousarray(P, dtype=float)
+        sector, slices = cells(P, np.ascontiguousarray(fit.point, dtype=float), B, SECTORS, SLICES)
+        axial = _ranks(profiles) if profiles is not None else slices
+        return sector * (int(axial.max()) + 1) + axial
     y = P - fit.point
-    if fastpath.fast():  # the unit vectors' mean direction and the angles from it, without complex numbers
-        a, b = y @ e1, y @ e2
-        rho = np.maximum(np.hypot(a, b), 1e-300)
-        mc, ms = float(np.mean(a / rho)), float(np.mean(b / rho))  # the middle of the arc seen
-        phi = np.arctan2(b * mc - a * ms, a * mc + b * ms)
-    else:
-        phi = np.arctan2(y @ e2, y @ e1)
-        mean = np.angle(np.mean(np.exp(1j * phi)))  # the middle of the arc seen
-        phi = np.angle(np.exp(1j * (phi - mean)))
+    phi = np.arctan2(y @ e2, y @ e1)
+    mean = np.angle(np.mean(np.exp(1j * phi)))  # the middle of the arc seen
+    phi = np.angle(np.exp(1j * (phi - mean)))
     sector = _bins(phi, SECTORS)
     if profiles is not None:
         axial = _ranks(profiles)
@@ -147,3 +154,36 @@ def check_fit(
     if noise is not None:
         checks.append(variance_factor(s2 / noise**2, max(fit.n_inliers - 5, 1), slack=NOISE_SLACK))
     return checks
+
+
+def check_inputs(points, directions, trim, max_iterations, incidence_exponent):
+    """:func:`~bushing_pin.scan.cylinder.fit_cylinder`'s inputs checked: ``(points (N, 3), unit rays (N, 3) or None)``.
+
+    Raises:
+        InvalidParameter: wrong shapes, non-finite values, zero rays, bad ``trim``, ``max_iterations`` or
+            ``incidence_exponent``.
+        DegenerateInput: fewer than :data:`MIN_POINTS` points.
+    """
+    pts = np.asarray(points, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise InvalidParameter(f"points must have shape (N, 3), got {pts.shape}")
+    if not np.all(np.isfinite(pts)):
+        bad = int(np.argwhere(~np.isfinite(pts).all(axis=1))[0, 0])
+        raise InvalidParameter(f"points must be finite; point {bad} is {pts[bad].tolist()}")
+    if len(pts) < MIN_POINTS:
+        raise DegenerateInput(f"a cylinder fit needs at least {MIN_POINTS} points, got {len(pts)}")
+    dirs = None
+    if directions is not None:
+        dirs = np.asarray(directions, dtype=float)
+        if dirs.shape != pts.shape or not np.all(np.isfinite(dirs)):
+            raise InvalidParameter(f"directions must be finite with the shape of points {pts.shape}, got {dirs.shape}")
+        norms = np.linalg.norm(dirs, axis=1)
+        if np.any(norms < 1e-12):
+            raise InvalidParameter(f"direction {int(np.argmin(norms))} is zero; ray directions must be non-zero")
+        dirs = dirs / norms[:, None]
+    if not np.isfinite(trim) or trim < 2.0:
+        raise InvalidParameter(f"trim = {trim!r} must be >= 2 (robust standard deviations)")
+    if max_iterations < 1:
+        raise InvalidParameter(f"max_iterations = {max_iterations!r} must be >= 1")
+    check_incidence_exponent(incidence_exponent)
+    return pts, dirs

@@ -32,8 +32,10 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from bushing_pin import fastpath
 from bushing_pin.errors import DegenerateInput
 from bushing_pin.order_statistics import partition_median, partition_quantile
+from bushing_pin.scan.cylinder_circle_jit import fit_circle
 from bushing_pin.scan.cylinder_model import perp_basis
 
 _MAD_TO_SIGMA = 1.4826
@@ -54,6 +56,8 @@ COARSE_POINTS, REFINED = 300, 12
 #: Candidates handed to the refinement (distinct by more than :data:`DISTINCT_DEG`).
 KEEP = 4
 DISTINCT_DEG = 5.0
+
+_NO_SAMPLES = np.empty((0, 3), dtype=np.int64)
 
 
 def _circle_lmeds(uv: np.ndarray, rng: np.random.Generator, samples: int) -> tuple[np.ndarray, float] | None:
@@ -84,6 +88,37 @@ def fit_circle_2d(
 
     Returns centre ``(2,)``, radius, and the ``(N,)`` residuals of all points (m).
     """
+    return _scored_circle(uv, iters, rng, samples)[:3]
+
+
+def _scored_circle(
+    uv: np.ndarray, iters: int, rng: np.random.Generator | None, samples: int
+) -> tuple[np.ndarray, float, np.ndarray, float]:
+    """:func:`fit_circle_2d` and the :data:`SCORE_QUANTILE` quantile of its absolute residuals (m).
+
+    On the fast path one compiled call (:func:`~bushing_pin.scan.cylinder_circle_jit.fit_circle`) on the same
+    draws of ``rng``; where it declines (a non-finite residual) the reference from the same generator state.
+    """
+    if fastpath.fast():
+        u, v = np.ascontiguousarray(uv[:, 0], dtype=float), np.ascontiguousarray(uv[:, 1], dtype=float)
+        state = None
+        idx = _NO_SAMPLES
+        if rng is not None and len(uv) >= 3:
+            state = rng.bit_generator.state
+            idx = rng.integers(0, len(uv), size=(samples, 3))
+        c, r, score, res, done = fit_circle(u, v, idx, int(iters), SCORE_QUANTILE)
+        if done:
+            return c, abs(float(r)), res, float(score)
+        if rng is not None and state is not None:
+            rng.bit_generator.state = state  # the reference draws the same samples
+    c, r, res = _fit_circle_reference(uv, iters, rng, samples)
+    return c, r, res, float(partition_quantile(np.abs(res), SCORE_QUANTILE))
+
+
+def _fit_circle_reference(
+    uv: np.ndarray, iters: int, rng: np.random.Generator | None, samples: int
+) -> tuple[np.ndarray, float, np.ndarray]:
+    """:func:`fit_circle_2d`'s reference arithmetic (NumPy)."""
     u, v = uv[:, 0], uv[:, 1]
     A = np.column_stack([u, v, np.ones_like(u)])
     sol, *_ = np.linalg.lstsq(A, u * u + v * v, rcond=None)
@@ -229,10 +264,10 @@ def _coarse_scores(y: np.ndarray, axes: np.ndarray, extent: float, rng: np.rando
 
 def _score_axis(y, d, extent, rng):
     e1, e2 = perp_basis(d)
-    c, r, res = fit_circle_2d(np.column_stack([y @ e1, y @ e2]), rng=rng)
+    c, r, _, score = _scored_circle(np.column_stack([y @ e1, y @ e2]), 8, rng, CIRCLE_SAMPLES)
     if not np.isfinite(r) or r > 1e3 * extent:  # a plane seen along this axis
         return None
-    return float(partition_quantile(np.abs(res), SCORE_QUANTILE)), c[0] * e1 + c[1] * e2, d, r
+    return score, c[0] * e1 + c[1] * e2, d, r
 
 
 def candidate_starts(

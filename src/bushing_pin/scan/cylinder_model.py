@@ -29,7 +29,7 @@ import numpy as np
 
 from bushing_pin import fastpath
 from bushing_pin.scan import cylinder_jit
-from bushing_pin.scan.cylinder_jit import evaluate, row_sums
+from bushing_pin.scan.cylinder_jit import evaluate
 
 #: Smallest |n . u| used in the range Jacobian (grazing rays would blow it up).
 MIN_COS = cylinder_jit.MIN_COS
@@ -228,30 +228,12 @@ def staged_normal_equations(
 ):
     """``(cost, finish)``: the cost of :func:`normal_equations` now, ``finish()`` its whole tuple.
 
-    A trial step of Levenberg-Marquardt that does not lower the cost needs no more than its cost. The compiled
-    pass of the fast path builds the normal equations with the cost (cheaper than a second pass for the steps
-    taken); ``finish`` returns them (:func:`normal_equations`'s figures, bit for bit). With ``keep_rows``
-    ``finish`` returns a fifth item, the unweighted residuals ``(n,)`` and ``J^T`` ``(5, n)`` for
-    :func:`weighted_normal_equations` (``None`` off the fast path).
+    The reference's Levenberg-Marquardt trial step (the fast path's is
+    :meth:`~bushing_pin.scan.cylinder_lm.Lm.run`'s compiled loop). With ``keep_rows`` ``finish`` returns a fifth
+    item, ``None`` (the reference keeps no rows).
     """
-    if not fastpath.fast():
-        out = normal_equations(P, D, w, p, d, R)
-        return out[0], (lambda: (*out, None)) if keep_rows else (lambda: out)
-    basis = perp_basis(d)
-    cost, A, g, r, JT = _sums(P, D, w, p, d, R, basis, keep_rows)
-    done = (cost, A, g, basis)
-    return cost, (lambda: (*done, (r, JT))) if keep_rows else (lambda: done)
-
-
-def weighted_normal_equations(r: np.ndarray, JT: np.ndarray, w: np.ndarray | None, basis):
-    """:func:`normal_equations` from the unweighted residuals ``(n,)`` and ``J^T`` ``(5, n)`` of the fast path.
-
-    The same operations as its compiled pass (the same figures, bit for bit): new weights on rows already
-    evaluated.
-    """
-    weights = _NO_WEIGHTS if w is None else np.ascontiguousarray(w, dtype=float)
-    cost, A, g = row_sums(r, JT, weights)
-    return float(cost), A, g, basis
+    out = normal_equations(P, D, w, p, d, R)
+    return out[0], (lambda: (*out, None)) if keep_rows else (lambda: out)
 
 
 def facing_blocks(points: np.ndarray, rays: np.ndarray, p: np.ndarray, d: np.ndarray) -> np.ndarray:

@@ -14,10 +14,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from bushing_pin import fastpath
 from bushing_pin.order_statistics import partition_quantile
 from bushing_pin.scan.cylinder_init import SCORE_QUANTILE
 from bushing_pin.scan.cylinder_lm import Lm, normalised_range, robust_scale
-from bushing_pin.scan.cylinder_model import cylinder_residuals
+from bushing_pin.scan.cylinder_model import cylinder_residuals, ray_figures
+from bushing_pin.scan.noise import range_sigma_factor
 
 #: Reweighting rounds of the robust phase at most, and its subsample size (it only prepares the trimming).
 ROBUST_ROUNDS = 20
@@ -31,8 +33,15 @@ HINT_SLACK = 2.0
 Start = tuple[np.ndarray, np.ndarray, float]
 
 
-def robust_phase(sub: np.ndarray, start: Start, centroid, extent, floor) -> tuple[np.ndarray, np.ndarray, float, int]:
-    """IRLS on the Cauchy loss (one damped step per reweighting) from ``start``; ``(p, d, R, iterations)``."""
+def robust_phase(
+    sub: np.ndarray, start: Start, centroid, extent, floor
+) -> tuple[np.ndarray, np.ndarray, float, int, np.ndarray]:
+    """IRLS on the Cauchy loss (one damped step per reweighting) from ``start``.
+
+    Returns:
+        ``(p, d, R, iterations, residuals)``: the residuals ``(n,)`` of ``sub`` at ``(p, d, R)``
+        (``cylinder_residuals``'; the last step's when it kept them).
+    """
     p, d, R = start
     p = p + ((centroid - p) @ d) * d
     lm = Lm(sub, None, None, centroid, max(R, extent), keep_rows=True)
@@ -46,7 +55,7 @@ def robust_phase(sub: np.ndarray, start: Start, centroid, extent, floor) -> tupl
         iterations += it
         if max(abs(R - R_old), np.linalg.norm(p - p_old), extent * np.linalg.norm(d - d_old)) < 0.01 * s:
             break
-    return p, d, R, iterations
+    return p, d, R, iterations, lm.residuals(p, d, R)
 
 
 def refine_starts(
@@ -73,11 +82,11 @@ def refine_starts(
     iterations = 0
     for _, p0, d0, R0 in starts:
         floor = 1e-12 * max(R0, extent)
-        p, d, R, it = robust_phase(sub, (p0, d0, R0), centroid, extent, floor)
+        p, d, R, it, res = robust_phase(sub, (p0, d0, R0), centroid, extent, floor)
         iterations += it
         if not (np.isfinite(R) and 0 < R <= 1e3 * extent):
             continue
-        score = float(partition_quantile(np.abs(cylinder_residuals(sub, None, p, d, R)[0]), SCORE_QUANTILE))
+        score = float(partition_quantile(np.abs(res), SCORE_QUANTILE))
         if best is None or score < best[0]:
             best = (score, p, d, R)
     if best is None:
@@ -86,15 +95,33 @@ def refine_starts(
     return best[1], best[2], best[3], iterations, sub
 
 
-def hint_cost(pts, dirs, inner, p, d, R, k: float, noise: float) -> float:
+def answer_figures(pts, dirs, p, d, R) -> tuple[np.ndarray, np.ndarray | None] | None:
+    """On the fast path, every point's radial residual ``(N,)`` and entry cosine ``(N,)`` (``None`` without rays).
+
+    One pass (:func:`~bushing_pin.scan.cylinder_model.ray_figures`) for the fit's radial residuals (the inliers')
+    and :func:`hint_cost`'s normalised range residuals, the same numbers as their own passes; ``None`` off it.
+    """
+    if not fastpath.fast():
+        return None
+    return (cylinder_residuals(pts, None, p, d, R)[0], None) if dirs is None else ray_figures(pts, dirs, p, d, R)[:2]
+
+
+def hint_cost(pts, dirs, inner, p, d, R, k: float, noise: float, figures=None) -> float:
     """The robust cost of a cylinder in units of the predicted: ``q(|z|) / (NOISE_QUANTILE noise)``.
 
     ``z`` is the radial residual (no rays) or the normalised range residual (rays: first-hit points only,
     in units of the incidence-dependent noise ``|cos i|^-k``), ``q`` its
     :data:`~bushing_pin.scan.cylinder_init.SCORE_QUANTILE` quantile over every point (outliers included:
     fewer than a quarter cannot drive it). About 1 for a right cylinder and the right noise.
+    ``figures``: every point's ``(radial, cos)`` at ``(p, d, R)`` when already computed (the same numbers).
     """
-    if dirs is None:
+    if figures is not None and dirs is None:
+        z = figures[0]
+    elif figures is not None:
+        keep = ~inner
+        radial, cos = figures[0][keep], figures[1][keep]
+        z = radial * np.sqrt((cos * range_sigma_factor(cos, k)) ** -2)  # normalised_range's arithmetic
+    elif dirs is None:
         z, _ = cylinder_residuals(pts, None, p, d, R)
     else:
         keep = ~inner

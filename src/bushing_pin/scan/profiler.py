@@ -19,13 +19,14 @@ turret).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 
 from bushing_pin.errors import InvalidParameter
-from bushing_pin.scan.cast_jit import cast_fans
-from bushing_pin.scan.noise import check_incidence_exponent, range_sigma_factor
+from bushing_pin.scan.cast_jit import cast_fans, gather_returns
+from bushing_pin.scan.noise import MIN_COS, check_incidence_exponent, range_sigma_factor
 from bushing_pin.scene import Bushing
 
 #: Surface labels of a hit.
@@ -96,8 +97,7 @@ class ProfilerSettings:
 
     def ray_directions(self) -> np.ndarray:
         """Unit ray directions ``(n_points, 3)`` in the scanner frame."""
-        phi = self.ray_angles()
-        return np.column_stack([np.sin(phi), np.zeros_like(phi), np.cos(phi)])
+        return _fan(float(self.fov), int(self.n_points)).copy()
 
     def to_dict(self) -> dict[str, float | int]:
         """JSON-ready dict (SI units)."""
@@ -110,6 +110,15 @@ class ProfilerSettings:
             "dropout": self.dropout,
             "incidence_exponent": self.incidence_exponent,
         }
+
+
+@functools.lru_cache(maxsize=16)
+def _fan(fov: float, n_points: int) -> np.ndarray:
+    """The read-only ``(n_points, 3)`` unit rays of a fan (built once per fan)."""
+    phi = np.linspace(-0.5 * fov, 0.5 * fov, n_points)
+    rays = np.column_stack([np.sin(phi), np.zeros_like(phi), np.cos(phi)])
+    rays.setflags(write=False)
+    return rays
 
 
 @dataclass(frozen=True)
@@ -235,11 +244,8 @@ def take_profiles(
 
     The same returns as calling :func:`take_profile` placement after placement with ``rng``: the
     generator's draws are taken in that order (noise, then dropout, per profile). The geometry of
-    :func:`intersect_bushing` is cast for every ray of every profile in one pass, each profile's
-    axis, origin and cap centre brought into its scanner frame first, so that a ray costs a few dot
-    products with its fixed fan direction (the compiled pass :func:`~bushing_pin.scan.cast_jit.cast_fans`;
-    ``|u_perp|^2 = 1 - (u . d)^2`` for a unit ray); the incidence cosines come from the same roots
-    (``sqrt(disc) / radius``, the hit being on the surface). Ranges agree to rounding.
+    :func:`intersect_bushing` is cast for every ray of every profile in one compiled pass
+    (:func:`cast_returns`). Ranges agree to rounding.
 
     Args:
         rotations: ``(P, 3, 3)`` scanner rotations in the base frame.
@@ -254,62 +260,95 @@ def take_profiles(
         ``(profile, returns, hits)``: the ``(k,)`` profile index of every return kept, one :class:`Profile`
         holding them, profile after profile, and the ``(P,)`` returns of every profile.
     """
-    R = np.asarray(rotations, dtype=float)
-    o = np.asarray(translations, dtype=float)
-    rays = settings.ray_directions()
-    n, P = len(rays), len(R)
-    d = bushing.direction
-    y = o - bushing.point
-    yd = y @ d
-    y_perp = y - yd[:, None] * d
-    m = o - bushing.tip
-    # d, y_perp and m in each scanner frame (R^T v): a ray's dot product is then with its fan direction
-    local = np.einsum("pji,pkj->pki", R, np.stack([np.broadcast_to(d, y.shape), y_perp, m], axis=1))
-    t, on_cylinder, cos_all, keep = cast_fans(
-        np.ascontiguousarray(local),
-        np.ascontiguousarray(rays),
-        np.ascontiguousarray(yd),
-        np.einsum("ij,ij->i", y_perp, y_perp) - bushing.radius**2,
-        np.einsum("ij,ij->i", m, m) - bushing.cap_radius**2,
-        float(bushing.s_tip),
-        float(bushing.s_flange),
-        float(bushing.radius),
-        float(bushing.cap_radius),
-        float(settings.min_range),
-        float(settings.max_range),
+    profile, ray, ranges, true_ranges, points, _, u, surface, cos_inc, hits = cast_returns(
+        rotations, translations, bushing, settings, rng, min_hits
     )
-    t, on_cylinder, cos_all, keep = t.reshape(-1), on_cylinder.reshape(-1), cos_all.reshape(-1), keep.reshape(-1)
-    if settings.dropout > 0:
-        noise = np.zeros(P * n)
-        for k in range(P):  # the generator's draws in take_profile's order
-            if settings.sigma > 0:
-                noise[k * n : (k + 1) * n] = rng.standard_normal(n)
-            keep[k * n : (k + 1) * n] &= rng.random(n) >= settings.dropout
-    else:  # the noise of profile after profile: one draw of the same stream
-        noise = rng.standard_normal(P * n) if settings.sigma > 0 else np.zeros(P * n)
-    hits = keep.reshape(P, n).sum(axis=1)
-    if min_hits > 0:  # the returns of the profiles with too few are never built
-        keep.reshape(P, n)[hits < min_hits] = False
-    idx = np.flatnonzero(keep)
-    profile, ray = idx // n, idx % n
-    RT = R.transpose(0, 2, 1)  # the returns' rays in the base frame: the fan lies in the scanner's x-z plane
-    u = RT[:, 0][profile] * rays[ray, 0:1] + RT[:, 2][profile] * rays[ray, 2:3]
-    tk = t[idx]
-    cyl = on_cylinder[idx]
-    # |u . n| at the entry: (b + t a) / R = -sqrt(disc) / R on the cylinder, (u . m + t) / r_cap = -sqrt(disc_s) / r_cap
-    # on the cap (the hit lies on the surface): intersect_bushing's normals' cosines to rounding
-    cos_inc = cos_all[idx]
-    ranges = tk + noise[idx] * settings.range_sigma(cos_inc)
     returns = Profile(
-        points=o[profile] + ranges[:, None] * u,
+        points=points,
         ray_index=ray,
         ranges=ranges,
-        true_ranges=tk,
+        true_ranges=true_ranges,
         directions=u,
-        surface=np.where(cyl, SURFACE_CYLINDER, SURFACE_CAP),
+        surface=surface,
         cos_incidence=cos_inc,
     )
     return profile, returns, hits
+
+
+def cast_returns(
+    rotations: np.ndarray,
+    translations: np.ndarray,
+    bushing: Bushing,
+    settings: ProfilerSettings,
+    rng: np.random.Generator,
+    min_hits: float = 0.0,
+    placed: tuple[np.ndarray, np.ndarray] | None = None,
+) -> tuple[np.ndarray, ...]:
+    """The returns of :func:`take_profiles` as arrays, their rays and points optionally placed by other placements.
+
+    The compiled geometry (:func:`~bushing_pin.scan.cast_jit.cast_fans`, each profile's axis, origin and cap
+    centre brought into its scanner frame, a ray a few dot products with its fixed fan direction;
+    ``|u_perp|^2 = 1 - (u . d)^2`` for a unit ray; the incidence cosines from the same roots,
+    ``sqrt(disc) / radius``, the hit being on the surface), the generator's draws in :func:`take_profile`'s
+    order, then the compiled gathering of the returns (:func:`~bushing_pin.scan.cast_jit.gather_returns`).
+
+    Args:
+        rotations: ``(P, 3, 3)`` scanner rotations in the base frame (where the rays are cast).
+        translations: ``(P, 3)`` scanner origins in the base frame (m).
+        bushing: the scanned bushing.
+        settings: profiler parameters.
+        rng: random generator for noise and dropout.
+        min_hits: as in :func:`take_profiles`.
+        placed: ``(rotations, origins)`` ``(P, 3, 3)``, ``(P, 3)`` (m) the rays and points are expressed
+            through (each range along its scanner ray, from where ``placed`` puts the scanner); default the
+            scanner placements themselves.
+
+    Returns:
+        ``(profile, ray_index, ranges, true_ranges, points, true_points, directions, surface, cos_incidence,
+        hits)``: ``(k,)`` and ``(k, 3)`` arrays of the returns kept (m; int indices and labels) and the ``(P,)``
+        returns of every profile.
+    """
+    R = np.ascontiguousarray(rotations, dtype=float)
+    o = np.ascontiguousarray(translations, dtype=float)
+    rays = _fan(float(settings.fov), int(settings.n_points))
+    n, P = len(rays), len(R)
+    t, on_cylinder, cos_all, keep = cast_fans(
+        R,
+        o,
+        rays,
+        np.ascontiguousarray(bushing.direction, dtype=float),
+        np.ascontiguousarray(bushing.point, dtype=float),
+        np.ascontiguousarray(bushing.tip, dtype=float),
+        float(bushing.radius),
+        float(bushing.cap_radius),
+        float(bushing.s_tip),
+        float(bushing.s_flange),
+        float(settings.min_range),
+        float(settings.max_range),
+    )
+    if settings.dropout > 0:
+        noise = np.zeros((P, n))
+        for k in range(P):  # the generator's draws in take_profile's order
+            if settings.sigma > 0:
+                noise[k] = rng.standard_normal(n)
+            keep[k] &= rng.random(n) >= settings.dropout
+    else:  # the noise of profile after profile: one draw of the same stream
+        noise = rng.standard_normal((P, n)) if settings.sigma > 0 else np.zeros((P, n))
+    R_out, o_out = (R, o) if placed is None else (np.ascontiguousarray(placed[0]), np.ascontiguousarray(placed[1]))
+    return gather_returns(
+        keep,
+        t,
+        on_cylinder,
+        cos_all,
+        noise,
+        float(settings.sigma),
+        float(settings.incidence_exponent),
+        MIN_COS,
+        float(min_hits),
+        rays,
+        R_out,
+        o_out,
+    )
 
 
 def add_outliers(

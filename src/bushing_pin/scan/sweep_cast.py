@@ -2,10 +2,11 @@
 
 The reference loop (inside :func:`bushing_pin.fastpath.reference`) takes one profile per station with
 :func:`~bushing_pin.scan.profiler.take_profile` and re-expresses it through the model's placement of the
-scanner. Here the placements are computed in one loop, every ray of every station is cast in one pass
-(:func:`~bushing_pin.scan.profiler.take_profiles`, the generator's draws in the loop's order: the same
-returns) and the points are moved into the model's world with one batched product. The ranges and points
-agree with the loop's to rounding (1e-15 relative).
+scanner (``mMt = oMs_model oMs_true^-1``). Here the placements are computed in one loop and every ray of every
+station is cast and gathered in one compiled pass (:func:`~bushing_pin.scan.profiler.cast_returns`, the
+generator's draws in the loop's order: the same returns). A return at range ``r`` along the true scanner's ray
+``R_t f`` is ``mMt (p_t + r R_t f) = p_m + r R_m f``: the pass places each range along the model's ray from
+the model's scanner origin directly. The ranges and points agree with the loop's to rounding (1e-15 relative).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from bushing_pin.model import Manipulator
-from bushing_pin.scan.profiler import ProfilerSettings, take_profiles
+from bushing_pin.scan.profiler import ProfilerSettings, cast_returns
 from bushing_pin.scene import Bushing
 
 
@@ -46,35 +47,35 @@ def cast_at_once(
         ``directions`` ``(k, 3)``, ``poses`` ``(P, 4, 4)``, ``hits`` ``(P,)``, ``effective`` ``(P,)``.
     """
     P = len(Q)
-    poses = np.empty((P, 4, 4))
-    Rt, pt = np.empty((P, 3, 3)), np.empty((P, 3))  # the true scanner placements
-    Rm, pm = np.empty((P, 3, 3)), np.empty((P, 3))  # true world -> model world, per station
-    # private Pinocchio workspaces (the rows of Q are validated joints): Manipulator.frame_placement's numbers
-    kin, fid = arm.kinematics(), arm.frame_id(scanner)
-    true_kin, true_fid = (truth.kinematics(), truth.frame_id(scanner)) if truth is not None else (kin, fid)
+    poses = np.empty((P, 4, 4))  # the model's scanner placements
+    true_poses = np.empty((P, 4, 4)) if truth is not None else poses
+    # the Pinocchio workspaces the arms keep for such loops (the rows of Q are validated joints):
+    # Manipulator.frame_placement's numbers
+    kin, fid = arm.workspace(), arm.frame_id(scanner)
     for k, q in enumerate(np.asarray(Q, dtype=float)):
-        oMs = kin.placement(q, fid)  # a reference into kin's data until its next call
-        poses[k] = oMs.homogeneous
-        true_oMs = true_kin.placement(q, true_fid) if truth is not None else oMs
-        Rt[k], pt[k] = true_oMs.rotation, true_oMs.translation
-        if truth is not None:
-            mMt = oMs * true_oMs.inverse()
-            Rm[k], pm[k] = mMt.rotation, mMt.translation
-    # the returns of the effective profiles only (the others are counted in hits)
-    profile, r, hits = take_profiles(Rt, pt, bushing, settings, gen, min_hits=min_fraction * settings.n_points)
-    effective = hits >= min_fraction * settings.n_points
-    points, directions = r.points, r.directions
-    if truth is not None:  # ranges along the scanner's rays, expressed through the model's placement
-        points = np.einsum("kij,kj->ki", Rm[profile], points) + pm[profile]
-        directions = np.einsum("kij,kj->ki", Rm[profile], directions)
+        poses[k] = kin.placement(q, fid).homogeneous
+    if truth is not None:
+        true_kin, true_fid = truth.workspace(), truth.frame_id(scanner)
+        for k, q in enumerate(np.asarray(Q, dtype=float)):
+            true_poses[k] = true_kin.placement(q, true_fid).homogeneous
+    # the true scanner casts; the ranges along its rays are placed where the model puts the scanner
+    profile, ray, _, _, points, true_points, directions, surface, _, hits = cast_returns(
+        true_poses[:, :3, :3],
+        true_poses[:, :3, 3],
+        bushing,
+        settings,
+        gen,
+        min_hits=min_fraction * settings.n_points,
+        placed=(poses[:, :3, :3], poses[:, :3, 3]) if truth is not None else None,
+    )
     return {
         "points": points,
-        "true_points": points - (r.ranges - r.true_ranges)[:, None] * directions,
+        "true_points": true_points,
         "profile": profile,
-        "ray_index": r.ray_index,
+        "ray_index": ray,
         "directions": directions,
-        "surface": r.surface,
+        "surface": surface,
         "poses": poses,
         "hits": hits,
-        "effective": effective,
+        "effective": hits >= min_fraction * settings.n_points,
     }

@@ -182,8 +182,12 @@ def fit_scanner(
         prior, x0, candidates = _start(model, scan, prior, radius)
         every = RangeModel.of(model, scan, np.arange(len(scan.ranges)), prior)
 
+        kernel = every.kernel  # a sphere's fast path: the residuals in the ranges' pass
+
         def evaluate(state: tuple) -> tuple[np.ndarray, np.ndarray]:
-            return (scan.ranges - every.ranges(state[1])) / sigma, every.cosines(state[1])
+            x = state[1]
+            r = kernel.residuals(x, scan.ranges, sigma) if kernel else (scan.ranges - every.ranges(x)) / sigma
+            return r, every.cosines(x)
 
         r0, cos0 = evaluate((None, x0))
         seen = np.isfinite(r0) & (cos0 >= options.min_cos)

@@ -39,8 +39,10 @@ def sphere_ranges(
     Et: np.ndarray,
     u: np.ndarray,
     profile: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Ranges and signed incidences of rays on a sphere (module docstring).
+    measured: np.ndarray,
+    sigma: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Ranges and signed incidences of rays on a sphere (module docstring), and the whitened residuals.
 
     Args:
         R: ``(P, 3, 3)`` the model's scanner rotation at every profile (before ``psi``).
@@ -51,10 +53,13 @@ def sphere_ranges(
         Et: ``(3,)`` the translation of ``exp6(psi)`` (m).
         u: ``(K, 3)`` ray directions in the scanner frame.
         profile: ``(K,)`` int64 profile of every return.
+        measured: ``(K,)`` the measured ranges (m), or ``(0,)``: no residuals.
+        sigma: the range noise the residuals are whitened by (m).
 
     Returns:
-        ``(t (K,), cos (K,), rho (K,), mp (P, 3))``: the ranges (m; a miss: its closest approach), the signed
-        incidence ``n . u``, the normal's length (``radius`` at a hit, m), ``m'_k`` (m).
+        ``(t (K,), cos (K,), rho (K,), mp (P, 3), f)``: the ranges (m; a miss: its closest approach), the signed
+        incidence ``n . u``, the normal's length (``radius`` at a hit, m), ``m'_k`` (m), and
+        ``f = (measured - t) / sigma`` ``(K,)`` (``(0,)`` without ``measured``).
     """
     P, K = R.shape[0], u.shape[0]
     mp = np.empty((P, 3))
@@ -91,7 +96,10 @@ def sphere_ranges(
         t[i] = ti
         rho[i] = ri
         cos[i] = (b + ti * (u0 * u0 + u1 * u1 + u2 * u2)) / ri
-    return t, cos, rho, mp
+    f = np.empty(K if len(measured) == K else 0)
+    for i in range(len(f)):
+        f[i] = (measured[i] - t[i]) / sigma
+    return t, cos, rho, mp, f
 
 
 @kernel
@@ -107,8 +115,9 @@ def sphere_normal(
     ER: np.ndarray,
     JeT: np.ndarray,
     min_cos: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Each profile's ``J_k^T J_k`` and ``J_k^T f_k`` of the range rows, in one pass over the returns.
+    planar: bool,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Each profile's ``J_k^T J_k`` and ``J_k^T f_k`` of the range rows, in one pass over the returns; their sums.
 
     Args:
         t: ``(K,)`` ranges (m), from :func:`sphere_ranges`.
@@ -122,10 +131,12 @@ def sphere_normal(
         ER: ``(3, 3)`` the rotation of ``exp6(psi)``.
         JeT: ``(6, 6)`` ``Jexp6(psi)^T``.
         min_cos: the incidence's bound (the Jacobian's, not a selection).
+        planar: every ray has ``u_y = 0`` (a fan in the scanner's x-z plane): the sums of ``z_2`` are zero.
 
     Returns:
-        ``(profiles (m,) int64, H (m, 9, 9), g (m, 9))`` over the profiles with returns, ascending (the rows
-        are derivatives of the ranges: m per m or rad).
+        ``(profiles (m,) int64, H (m, 9, 9), g (m, 9), H_sum (9, 9), g_sum (9,))`` over the profiles with
+        returns, ascending (the rows are derivatives of the ranges: m per m or rad); the sums over the
+        profiles in that order (as ``H.sum(axis=0)``).
     """
     P, K = mp.shape[0], t.shape[0]
     V = np.zeros((P, 4, 4))
@@ -137,7 +148,24 @@ def sphere_normal(
         s00 = s01 = s02 = s03 = s11 = s12 = s13 = s22 = s23 = s33 = 0.0
         g0 = g1 = g2 = g3 = 0.0
         start = i
-        while i < K and profile[i] == k:
+        while planar and i < K and profile[i] == k:  # u_y = 0: the sums with z2 are zeros, left out
+            c = cos[i]
+            nu = min(c, -min_cos) if c < 0.0 else max(c, min_cos)
+            z0 = 1.0 / (rho[i] * nu)
+            ta = t[i] * z0
+            z1, z3 = ta * u[i, 0], ta * u[i, 2]
+            fi = f[i]
+            s00 += z0 * z0
+            s01 += z0 * z1
+            s03 += z0 * z3
+            s11 += z1 * z1
+            s13 += z1 * z3
+            s33 += z3 * z3
+            g0 += z0 * fi
+            g1 += z1 * fi
+            g3 += z3 * fi
+            i += 1
+        while not planar and i < K and profile[i] == k:
             c = cos[i]
             nu = min(c, -min_cos) if c < 0.0 else max(c, min_cos)  # bounded away from zero, the sign kept
             z0 = 1.0 / (rho[i] * nu)
@@ -213,7 +241,14 @@ def sphere_normal(
                     acc += TV[r, j] * T[s, j]
                 H[n, r, s] = acc
                 H[n, s, r] = acc
-    return present, H, g
+    Hs = np.zeros((9, 9))
+    gs = np.zeros(9)
+    for n in range(len(present)):
+        for r in range(9):
+            gs[r] += g[n, r]
+            for s in range(9):
+                Hs[r, s] += H[n, r, s]
+    return present, H, g, Hs, gs
 
 
 @kernel

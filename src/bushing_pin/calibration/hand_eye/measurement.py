@@ -16,6 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from bushing_pin import fastpath
+from bushing_pin.calibration.hand_eye import measurement_jit
 from bushing_pin.calibration.hand_eye.artefact import (
     MIN_COS,
     ArtefactPrior,
@@ -63,17 +64,21 @@ class ArtefactScan:
                 f"an artefact scan needs (K,) profiles, (K, 3) rays and (K,) ranges, got {prof.shape}, "
                 f"{rays.shape}, {rng.shape}"
             )
-        if len(prof) and (prof.min() < 0 or prof.max() >= len(Q)):
-            raise InvalidParameter(f"profile indices must be in [0, {len(Q) - 1}], got {prof.min()}..{prof.max()}")
-        if not (np.all(np.isfinite(rng)) and np.all(rng > 0) and np.all(np.isfinite(rays))):
+        prof = np.ascontiguousarray(prof, dtype=np.int64)
+        rays, rng = np.ascontiguousarray(rays), np.ascontiguousarray(rng)
+        lo, hi, finite, shortest, length, unit = measurement_jit.scan_summary(prof, rays, rng)  # one pass
+        if len(prof) and (lo < 0 or hi >= len(Q)):
+            raise InvalidParameter(f"profile indices must be in [0, {len(Q) - 1}], got {lo}..{hi}")
+        if not finite:
             raise InvalidParameter("ranges must be finite and > 0 (m), rays finite")
-        norms = np.sqrt(np.einsum("ij,ij->i", rays, rays))
-        if np.any(norms < 1e-12):
-            raise InvalidParameter(f"ray {int(np.argmin(norms))} is zero; rays must be directions")
+        if length < 1e-12:
+            raise InvalidParameter(f"ray {shortest} is zero; rays must be directions")
         object.__setattr__(self, "Q", Q)
         object.__setattr__(self, "profile", prof)
         # unit rays (a simulated fan's, mostly) are kept as they are: dividing by 1.0 changes nothing
-        object.__setattr__(self, "rays", rays if np.all(norms == 1.0) else rays / norms[:, None])
+        if not unit:
+            rays = rays / np.sqrt(np.einsum("ij,ij->i", rays, rays))[:, None]
+        object.__setattr__(self, "rays", rays)
         object.__setattr__(self, "ranges", rng)
         object.__setattr__(self, "station", np.asarray(self.station, dtype=int).reshape(len(Q)))
 
@@ -128,38 +133,32 @@ def simulate_artefact_scan(
         return _simulate_loop(truth, artefact, scanner, Q, station, settings, gen, rays_s)
     n = len(rays_s)
     R, p = scanner_placements(truth, Q, scanner)
-    if isinstance(artefact, SphereArtefact):  # in each profile's scanner frame: the fan needs no rotation
-        t = _sphere_ranges(R, p, rays_s, artefact).ravel()
-    else:
-        dirs = np.einsum("ij,pkj->pik", rays_s, R).reshape(-1, 3)  # every ray of every profile at once (W)
-        t, _ = artefact.intersect(np.repeat(p, n, axis=0), dirs)
-    keep = np.isfinite(t) & (t >= settings.min_range) & (t <= settings.max_range)
+    kept = np.zeros(0, dtype=bool)
     if settings.dropout > 0:
-        noise = np.empty(len(t))
+        z, kept = np.empty(len(Q) * n), np.empty(len(Q) * n, dtype=bool)
         for k in range(len(Q)):  # the generator's draws in the loop's order: noise, then dropout, per profile
-            noise[k * n : (k + 1) * n] = gen.standard_normal(n) * settings.sigma
-            keep[k * n : (k + 1) * n] &= gen.random(n) >= settings.dropout
+            z[k * n : (k + 1) * n] = gen.standard_normal(n)
+            kept[k * n : (k + 1) * n] = gen.random(n) >= settings.dropout
     else:  # the profiles' noise drawn one after the other: one call draws the same numbers
-        noise = gen.standard_normal(len(t)) * settings.sigma
+        z = gen.standard_normal(len(Q) * n)
+    if isinstance(artefact, SphereArtefact):  # in each profile's scanner frame: the fan needs no rotation
+        rays_c = np.ascontiguousarray(rays_s, dtype=np.float64)
+        profile, ray, exact, measured = measurement_jit.fan_returns(
+            R, p, rays_c, artefact.centre, float(artefact.radius), float(settings.min_range),
+            float(settings.max_range), z, float(settings.sigma), kept,
+        )  # fmt: skip
+        rays = np.take(rays_c, ray, axis=0)  # several times quicker than rays_s[ray] on (K, 3), the same rows
+        return ArtefactScan(scanner, Q, station, profile, rays, measured, exact)
+    dirs = np.einsum("ij,pkj->pik", rays_s, R).reshape(-1, 3)  # every ray of every profile at once (W)
+    t, _ = artefact.intersect(np.repeat(p, n, axis=0), dirs)
+    keep = np.isfinite(t) & (t >= settings.min_range) & (t <= settings.max_range)
+    if len(kept):
+        keep &= kept
     idx = np.flatnonzero(keep)
     profile, ray = np.divmod(idx, n)
     exact = t[idx]
-    rays = np.take(rays_s, ray, axis=0)  # several times quicker than rays_s[ray] on (K, 3), the same rows
-    return ArtefactScan(scanner, Q, station, profile, rays, exact + noise[idx], exact)
-
-
-def _sphere_ranges(R: np.ndarray, p: np.ndarray, rays: np.ndarray, sphere: SphereArtefact) -> np.ndarray:
-    """``(P, n)`` first-hit ranges on ``sphere`` of the fan ``rays`` ``(n, 3)`` from each scanner placement (m).
-
-    ``R (P, 3, 3), p (P, 3)``: the scanner's placements; the fan is in the scanner frame. ``inf``: a miss, as
-    :meth:`SphereArtefact.intersect` (which works in the world; here the centre is moved once per profile).
-    """
-    cs = np.einsum("pji,pj->pi", R, sphere.centre - p)  # the centre in each profile's scanner frame
-    b = -(cs @ rays.T)  # u . (o - c)
-    disc = b * b - (np.einsum("pi,pi->p", cs, cs) - sphere.radius**2)[:, None]
-    with np.errstate(invalid="ignore"):
-        t = -b - np.sqrt(disc)
-    return np.where((disc >= 0) & (t > 0), t, np.inf)
+    rays = np.take(rays_s, ray, axis=0)
+    return ArtefactScan(scanner, Q, station, profile, rays, exact + z[idx] * settings.sigma, exact)
 
 
 def _simulate_loop(truth, artefact, scanner, Q, station, settings, gen, rays_s) -> ArtefactScan:
@@ -271,12 +270,14 @@ class RangeModel:
 
     def subset(self, keep: np.ndarray) -> RangeModel:
         """The model of some of its returns (``keep``: a ``(K,)`` mask or indices)."""
-        rows = np.flatnonzero(keep) if np.asarray(keep).dtype == bool else np.asarray(keep, dtype=int)
+        mask = np.asarray(keep).dtype == bool
+        rows = np.flatnonzero(keep) if mask else np.asarray(keep, dtype=int)
         if self._kernel is None:
             return RangeModel(self.R, self.p, self.rays[rows], self.prior, self.profile[rows])
-        out = RangeModel(self.R, self.p, None, self.prior, self.profile[rows])  # type: ignore[arg-type]
+        kernel = self._kernel.subset(rows, ascending=mask)
+        out = RangeModel(self.R, self.p, None, self.prior, kernel.profile)  # type: ignore[arg-type]
         out._rays_of = (self.rays, rows)  # the fast path reads the kernel's arrays, the rays only when asked
-        out._kernel = self._kernel.subset(rows)
+        out._kernel = kernel
         return out
 
     @property

@@ -32,6 +32,7 @@ import numpy as np
 import pinocchio as pin
 
 from bushing_pin import fastpath
+from bushing_pin.calibration.hand_eye.kernel import twist
 from bushing_pin.errors import InvalidParameter, MalformedFile
 from bushing_pin.model import Manipulator
 
@@ -76,8 +77,17 @@ class OriginPrior:
         return np.linalg.inv(np.linalg.cholesky(self.covariance))
 
     def rows(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(whitened residual (3,), its Jacobian (3, len(x)))`` at ``x = [psi; ...]`` (module docstring)."""
+        """``(whitened residual (3,), its Jacobian (3, len(x)))`` at ``x = [psi; ...]`` (module docstring).
+
+        The fast path takes ``exp6`` and ``Jexp6`` from the sphere kernel's
+        :func:`~bushing_pin.calibration.hand_eye.kernel.twist` (the solver evaluates both at the same ``psi``).
+        """
         L = self.whitening
+        if fastpath.fast():
+            ER, Et, Je, _ = twist(x[:6])
+            J = np.zeros((3, len(x)))
+            J[:, :6] = L @ ER @ Je[:3]
+            return L @ (Et - self.shift), J
         E = np.array(pin.exp6(pin.Motion(x[:6])).homogeneous)
         J = np.zeros((3, len(x)))
         # exp6(psi + d) = exp6(psi) exp6(Jexp6 d): the translation moves by R(psi) (Jexp6 d)[:3]

@@ -208,19 +208,22 @@ def _reference_rows(ranges: RangeModel, measured, Linv, Jp, sigma, extra):
 def _fast_rows(ranges: RangeModel, measured, Linv, Jp, sigma, extra):
     """``(residual(x), normal(x, r), at_solution)`` from the ranges' normal equations, never the ``(n, 9)`` rows.
 
-    The range rows' ``J^T J`` and ``J^T r`` come from :meth:`RangeModel.normal` (per profile, summed), the
-    prior rows' are added; the scanner origin's prior rows are evaluated once per ``x``.
+    The range rows' ``J^T J`` and ``J^T r`` come from :meth:`RangeModel.normal` (per profile, summed; a
+    sphere's kernel gives the residuals and the sums in its passes), the prior rows' are added; the scanner
+    origin's prior rows are evaluated once per ``x``, the pieces of the normal equations once per ``(x, r)``.
     """
     n = len(measured)
     memo: list = [None, None]
+    last: list = [None, None, None]
     P = Jp.T @ Jp
     kernel = ranges.kernel
-    predicted = ranges.ranges if kernel is None else kernel.ranges
+    measured = np.ascontiguousarray(measured, dtype=np.float64)
     ne = 0 if extra is None else len(extra(np.zeros(9))[0])
+    none = (np.zeros(0), np.zeros((0, 9)))
 
     def more(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if extra is None:
-            return np.zeros(0), np.zeros((0, 9))
+            return none
         key = x.tobytes()
         if memo[0] != key:
             memo[0], memo[1] = key, extra(x)
@@ -228,20 +231,32 @@ def _fast_rows(ranges: RangeModel, measured, Linv, Jp, sigma, extra):
 
     def residual(x: np.ndarray) -> np.ndarray:
         r = np.empty(n + 3 + ne)
-        np.subtract(measured, predicted(x), out=r[:n])
-        r[:n] /= sigma
+        if kernel is not None:
+            r[:n] = kernel.residuals(x, measured, sigma)
+        else:
+            np.subtract(measured, ranges.ranges(x), out=r[:n])
+            r[:n] /= sigma
         r[n : n + 3] = Linv @ x[6:]
-        r[n + 3 :] = more(x)[0]
+        if ne:
+            r[n + 3 :] = more(x)[0]
         return r
 
     def pieces(x: np.ndarray, r: np.ndarray) -> tuple:
-        profiles, H, h = ranges.normal(x, r[:n])
-        Hr = H.sum(axis=0) / sigma**2
+        key = x.tobytes()
+        if last[0] == key and last[1] is r:
+            return last[2]
+        if kernel is not None:
+            profiles, H, h, Hs, hs = kernel.normal_sums(x, r[:n])
+        else:
+            profiles, H, h = ranges.normal(x, r[:n])
+            Hs, hs = H.sum(axis=0), h.sum(axis=0)
+        Hr = Hs / sigma**2
         Je = more(x)[1]
         He = Je.T @ Je
         A = Hr + P + He
-        g = h.sum(axis=0) / -sigma + Jp.T @ r[n : n + 3] + Je.T @ r[n + 3 :]
-        return A, g, Hr, He, profiles, H, h
+        g = hs / -sigma + Jp.T @ r[n : n + 3] + Je.T @ r[n + 3 :]
+        last[0], last[1], last[2] = key, r, (A, g, Hr, He, profiles, H, h)
+        return last[2]
 
     def normal(x: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return pieces(x, r)[:2]

@@ -264,18 +264,24 @@ def identifiability(
     deps = []
     index, groups, owners = _name_index(layout), layout.groups, layout.owners
     base_names = [names[b] for b in base]
-    for col, i in enumerate(dep_idx.tolist()):
-        if not allowed[i]:
+    # every dependent column's coefficients, largest first (each column's argsort as on its own)
+    orders = np.argsort(-np.abs(betas), axis=0)
+    ranked = np.take_along_axis(betas, orders, axis=0)
+    dead = (norms <= ZERO_TOL * scale).tolist()
+    allowed_l, unexcited_l = allowed.tolist(), unexcited.tolist()
+    for i, order, values, off in zip(dep_idx.tolist(), orders.T.tolist(), ranked.T.tolist(), unexcited_l):
+        if not allowed_l[i]:
             deps.append(Dependency(names[i], "held fixed", {}))
             continue
-        if norms[i] <= ZERO_TOL * scale:
+        if dead[i]:
             deps.append(Dependency(names[i], f"no effect on {layout.measurement} measurements", {}))
             continue
-        beta = betas[:, col]
-        order = np.argsort(-np.abs(beta))
-        big = order[np.abs(beta[order]) > 1e-6].tolist()
-        combo = dict(zip([base_names[k] for k in big], beta[big].tolist()))
-        reason = "not excited by these poses" if unexcited[col] else _reason_in(layout, combo, index, groups, owners)
+        combo: dict[str, float] = {}
+        for k, v in zip(order, values):
+            if not abs(v) > 1e-6:
+                break
+            combo[base_names[k]] = v
+        reason = "not excited by these poses" if off else _reason_in(layout, combo, index, groups, owners)
         deps.append(Dependency(names[i], reason, combo))
     return Identifiability(
         measurement=layout.measurement,
