@@ -22,6 +22,11 @@ def _weighted_sum(x: np.ndarray, w: np.ndarray) -> float:
     return s
 
 
+@kernel
+def _norm_of_weighted(x: np.ndarray, w: np.ndarray) -> float:
+    return _weighted_sum(x, w) ** 0.5  # a kernel calling a kernel
+
+
 finite = st.floats(-1e3, 1e3, allow_nan=False)
 
 
@@ -31,6 +36,7 @@ def test_compiled_matches_python_in_source_order(x: np.ndarray, scale: float) ->
     """No fastmath: the compiled loop sums in the source's order, so it equals the interpreted loop exactly."""
     w = np.full_like(x, scale)
     assert _weighted_sum(x, w) == _weighted_sum.py_func(x, w)
+    assert _norm_of_weighted(x, w) == _weighted_sum.py_func(x, w) ** 0.5
 
 
 def test_import_does_not_load_numba_and_first_call_does(tmp_path) -> None:
@@ -63,3 +69,38 @@ def test_import_does_not_load_numba_and_first_call_does(tmp_path) -> None:
         assert out.returncode == 0, out.stderr
         assert out.stdout.strip() == "ok"
     assert list(tmp_path.glob("__pycache__/tiny_kernel.twice-*.nbi")), "no numba cache index beside the source"
+
+
+def test_a_signal_during_compilation_waits_until_it_is_done(tmp_path) -> None:
+    """SIGINT raised while numba compiles reaches the handler after the compiler lock is released, not inside LLVM."""
+    module = tmp_path / "fresh_kernel.py"
+    module.write_text("from bushing_pin.jit import kernel\n\n@kernel\ndef thrice(a):\n    return 3.0 * a\n")
+    script = textwrap.dedent(
+        f"""
+        import signal, sys
+        sys.path.insert(0, {str(tmp_path)!r})
+        from bushing_pin.jit import _numba
+        import fresh_kernel
+
+        order = []
+        signal.signal(signal.SIGINT, lambda *_: order.append("handler"))
+        event = _numba().core.event
+
+        class Interrupt(event.Listener):
+            def on_start(self, _):
+                signal.raise_signal(signal.SIGINT)  # Ctrl-C just as the compiler starts
+                order.append("compiling")
+
+            def on_end(self, _):
+                order.append("compiled")
+
+        event.register("numba:compile", Interrupt())
+        assert fresh_kernel.thrice(2.0) == 6.0
+        order.append("returned")
+        assert signal.getsignal(signal.SIGINT) is not None and order[-1] == "returned"
+        print(" ".join(order))
+        """
+    )
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["compiling", "compiled", "handler", "returned"]

@@ -220,6 +220,22 @@ def relative_se(name: str, se: float, size: float, limit: float, what: str) -> C
     return Check(name, ratio, float(limit), ok, f"{what} is not determined by the data")
 
 
+def _group_index(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.unique(g, return_inverse=True, return_counts=True)[1:]``: each label's group index and the counts.
+
+    Small non-negative integer labels (profile or pose numbers) are counted with ``bincount`` (no sort);
+    the result is the same arrays.
+    """
+    if g.ndim == 1 and g.size and (g.dtype.kind == "i" or (g.dtype.kind == "u" and g.dtype.itemsize < 8)):
+        lo, hi = int(g.min()), int(g.max())
+        if lo >= 0 and hi <= 4 * g.size + 1024:
+            per_label = np.bincount(g, minlength=hi + 1)
+            present = per_label > 0
+            return (np.cumsum(present) - 1)[g], per_label[present]
+    _, inverse, counts = np.unique(g, return_inverse=True, return_counts=True)
+    return inverse, counts
+
+
 def group_structure(
     residuals: np.ndarray,
     groups: np.ndarray,
@@ -248,7 +264,7 @@ def group_structure(
     g = np.asarray(groups)
     if r.shape != g.shape:
         raise InvalidParameter(f"residuals {r.shape} and groups {g.shape} must have the same shape")
-    _, inverse, counts = np.unique(g, return_inverse=True, return_counts=True)
+    inverse, counts = _group_index(g)
     sums = np.bincount(inverse, weights=r, minlength=len(counts))
     keep = counts >= min_size
     G = int(keep.sum())

@@ -43,8 +43,14 @@ def test_reference_is_scoped():
     assert fastpath.fast()
 
 
-@pytest.mark.parametrize("seed", [1000, 1001, 1002])
+@pytest.mark.parametrize("seed", [1000, 1001, 1002, 7516, 9344, 9631])
 def test_trial_matches_reference(prepared, seed):
+    """Whole trials agree to 1e-9 m (rounding through the fits' stopping tolerances).
+
+    Seeds 7516, 9344 and 9631 end the cylinder fit at a minimum flat to rounding, where whether a trial step's
+    cost comes out a hair lower depends on the summation order: they failed in the compiled arithmetic (100
+    iterations without a stop) before the "settled" stop (:data:`bushing_pin.scan.cylinder_lm.SETTLED`).
+    """
     fast = trial(prepared, seed)
     ref = trial(prepared, seed, reference=True)
     assert fast.shape == ref.shape

@@ -31,10 +31,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
 from scipy.optimize import least_squares
 
 from bushing_pin import fastpath
+from bushing_pin.budget.fea_newton_jit import fea_newton_kernel
+from bushing_pin.budget.rooted import tracker_model
 from bushing_pin.calibration.hand_eye import (
     DEFAULT_SPHERE,
     ArtefactPrior,
@@ -54,11 +55,9 @@ from bushing_pin.calibration.identification import (
     Campaign,
     Chain,
     Noise,
-    ParameterLayout,
     Spreads,
     identify,
     measure,
-    perturbed_model,
     true_robot,
 )
 from bushing_pin.errors import InvalidParameter
@@ -216,23 +215,6 @@ def prepare(
     return Prepared(settings, nominal, scene, chain, Q_train, Q_art, station, match_to_fea(nominal))
 
 
-def tracker_model(chain: Chain, layout: ParameterLayout, x: np.ndarray, source: str) -> Manipulator:
-    """The chain's model with parameters ``x`` as a :class:`Manipulator` whose world is the tracker frame W.
-
-    A chain built on a calibrated URDF already has a ``measurement_frame`` (its root link, the tracker of
-    *its* campaign): that frame is renamed ``measurement_frame_nominal``, so that the name means this
-    commissioning's tracker only.
-    """
-    model, base = perturbed_model(chain, layout, x)
-    while model.existFrame(TRACKER_FRAME):  # every frame of that name
-        k = model.getFrameId(TRACKER_FRAME)
-        frame = model.frames[k]
-        frame.name = f"{TRACKER_FRAME}_nominal"
-        model.frames[k] = frame
-    model.addFrame(pin.Frame(TRACKER_FRAME, 0, 0, base.inverse(), pin.FrameType.OP_FRAME))
-    return Manipulator(model, source).rooted_at(TRACKER_FRAME)
-
-
 @dataclass(frozen=True)
 class Truth:
     """The world of one commissioning.
@@ -324,27 +306,11 @@ def fea_newton(problem: FeaProblem, start: np.ndarray, max_iter: int = 12) -> np
     """
     if problem.goal.size != 4:
         return None
-    P = np.stack([problem.parts[r] for r in problem.ratios])  # (2, 4, 3)
-    rest = np.stack([problem.rest[r] for r in problem.ratios])  # (2, 3)
-    goal = problem.goal.reshape(2, 2)
-    s = np.array(start, dtype=float)
-    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        for _ in range(max_iter + 1):
-            dd = P * np.exp(s)[None, :, None]  # d(displacement) / d(log scale), (2, 4, 3)
-            d = rest + dd.sum(axis=1)
-            total = np.sqrt(np.einsum("nj,nj->n", d, d))
-            r = (np.column_stack([total, np.abs(d[:, 0])]) / goal - 1.0).reshape(4)
-            cost = 0.5 * float(r @ r)
-            if not np.isfinite(cost):
-                return None
-            if cost <= 1e-28:
-                return s
-            J = np.stack([np.einsum("nkj,nj->nk", dd, d) / total[:, None], np.sign(d[:, :1]) * dd[..., 0]], axis=1)
-            try:
-                s = s - np.linalg.solve((J / goal[:, :, None]).reshape(4, 4), r)
-            except np.linalg.LinAlgError:
-                return None
-    return None
+    P = np.ascontiguousarray(np.stack([problem.parts[r] for r in problem.ratios]), dtype=float)  # (2, 4, 3)
+    rest = np.ascontiguousarray(np.stack([problem.rest[r] for r in problem.ratios]), dtype=float)  # (2, 3)
+    goal = np.ascontiguousarray(problem.goal, dtype=float).reshape(2, 2)
+    s, ok = fea_newton_kernel(P, rest, goal, np.array(start, dtype=float), int(max_iter))
+    return s if ok else None
 
 
 def _origin_prior(

@@ -24,6 +24,13 @@ order (scalar dot products instead of matrix products, sequential sums instead o
 the figures agree to rounding. The rows' products (:func:`row_sums`) take the same operations point after point
 as :func:`evaluate`'s, so a reweighting of rows already evaluated gives :func:`evaluate`'s figures bit for bit.
 
+Layout: :func:`evaluate` runs in blocks of :data:`_BLOCK` points. Each block's points (and rays) are copied into
+a structure-of-arrays scratch ``(6, _BLOCK)``; the element-wise part (:func:`_radial_rows`, :func:`_range_rows`)
+reads the basis and the axis point from hoisted scalars and picks each branch's value with selects (the hit, the
+miss and the two root forms are all computed, then one is taken), so that LLVM vectorises it without
+``fastmath``: every value is the branch's own, operation for operation, whatever the vector width. The sums run
+in a second, short loop over the block's rows, point after point.
+
 Optional inputs are passed as empty arrays (no rays: ``D`` ``(0, 3)``; no weights: ``w`` ``(0,)``; outputs not
 wanted: ``(0,)`` or ``(5, 0)``), so that each kernel has a single type signature.
 """
@@ -40,6 +47,131 @@ from bushing_pin.jit import kernel
 MIN_COS = 0.1
 #: Points per block of :func:`evaluate` (its rows' products in a second loop over the block).
 _BLOCK = 256
+
+
+#: ``1 / MIN_COS``: the range Jacobian's ``1 / |n . u|`` for a miss.
+_INV_MIN_COS = 1.0 / MIN_COS
+
+
+@kernel
+def _weigh(X: np.ndarray, m: int, w: np.ndarray, start: int) -> None:
+    """Rows ``J_0 .. J_4, r`` times ``sqrt(w_i)``, ``w`` ``(n,)`` the weights, the block from ``start``."""
+    for k in range(m):
+        sw = math.sqrt(w[start + k])
+        X[0, k] = X[0, k] * sw
+        X[1, k] = X[1, k] * sw
+        X[2, k] = X[2, k] * sw
+        X[3, k] = X[3, k] * sw
+        X[4, k] = X[4, k] * sw
+        X[5, k] = X[5, k] * sw
+
+
+@kernel
+def _radial_rows(S: np.ndarray, m: int, p: np.ndarray, B: np.ndarray, R: float, X: np.ndarray) -> None:
+    """Radial residuals and unweighted Jacobian rows of a block's ``m`` points.
+
+    Args:
+        S: ``(6, _BLOCK)`` the block's point coordinates in rows 0-2 (m) (rows 3-5 unused).
+        m: points in the block.
+        p: ``(3,)`` axis point (m).
+        B: ``(3, 3)`` the local basis' rows.
+        R: radius (m).
+        X: ``(7, _BLOCK)`` out: rows ``J_0 .. J_4``, ``r`` (m) and ``|n . u|`` (ones), column per point.
+    """
+    b00, b01, b02 = B[0, 0], B[0, 1], B[0, 2]
+    b10, b11, b12 = B[1, 0], B[1, 1], B[1, 2]
+    b20, b21, b22 = B[2, 0], B[2, 1], B[2, 2]
+    p0, p1, p2 = p[0], p[1], p[2]  # hoisted: the loop then vectorises
+    for k in range(m):
+        y0, y1, y2 = S[0, k] - p0, S[1, k] - p1, S[2, k] - p2
+        uu = b00 * y0 + b01 * y1 + b02 * y2
+        vv = b10 * y0 + b11 * y1 + b12 * y2
+        ww = b20 * y0 + b21 * y1 + b22 * y2
+        rho = math.sqrt(uu * uu + vv * vv)
+        q = -1.0 / max(rho, 1e-300)
+        j2 = uu * q
+        j3 = vv * q
+        X[0, k] = ww * j2
+        X[1, k] = ww * j3
+        X[2, k] = j2
+        X[3, k] = j3
+        X[4, k] = -1.0
+        X[5, k] = rho - R
+        X[6, k] = 1.0
+
+
+@kernel
+def _range_rows(S: np.ndarray, m: int, p: np.ndarray, B: np.ndarray, R: float, X: np.ndarray) -> None:
+    """Range residuals, ``|n . u|`` and unweighted Jacobian rows of a block's ``m`` points, as :func:`_radial_rows`.
+
+    ``S``'s rows 3-5 are the rays. Branch-free (selects between operands computed for every point, one division
+    per figure), so that the loop vectorises; each selected value is the branch's of the module docstring,
+    operation for operation.
+    """
+    b00, b01, b02 = B[0, 0], B[0, 1], B[0, 2]
+    b10, b11, b12 = B[1, 0], B[1, 1], B[1, 2]
+    b20, b21, b22 = B[2, 0], B[2, 1], B[2, 2]
+    p0, p1, p2 = p[0], p[1], p[2]  # hoisted: the loop then vectorises
+    inv_radius = 1.0 / max(abs(R), 1e-300)
+    for k in range(m):
+        y0, y1, y2 = S[0, k] - p0, S[1, k] - p1, S[2, k] - p2
+        uu = b00 * y0 + b01 * y1 + b02 * y2
+        vv = b10 * y0 + b11 * y1 + b12 * y2
+        ww = b20 * y0 + b21 * y1 + b22 * y2
+        x0, x1, x2 = S[3, k], S[4, k], S[5, k]
+        a1 = b00 * x0 + b01 * x1 + b02 * x2
+        a2 = b10 * x0 + b11 * x1 + b12 * x2
+        a3 = b20 * x0 + b21 * x1 + b22 * x2
+        aa = a1 * a1 + a2 * a2
+        bb = uu * a1 + vv * a2
+        cc = uu * uu + vv * vv - R * R
+        disc = bb * bb - aa * cc
+        root = math.sqrt(abs(disc))
+        miss = disc < 0.0  # the ray's closest approach to the axis: -bb / aa
+        near = bb < 0.0  # cc / (root - bb), else -(bb + root) / aa: no cancellation
+        den = root - bb
+        den = den if den != 0.0 else 1e-300
+        aa = max(aa, 1e-300)
+        num = -bb if miss else (cc if near else -(bb + root))
+        lam = num / (aa if miss else (den if near else aa))
+        hu, hv, hw = uu + lam * a1, vv + lam * a2, ww + lam * a3
+        hrho = math.sqrt(hu * hu + hv * hv)
+        # a miss: continuous at tangency, -lam + (distance - R) / MIN_COS; a hit: |(hu, hv)| = R, |n . u| = root / R
+        c = MIN_COS if miss else max(root * inv_radius, MIN_COS)
+        t = 1.0 / (max(hrho, 1e-300) if miss else c)
+        # d(-lam) = d(radial at the hit) / -(n . u), n . u < 0 at an entry; a miss the opposite
+        j4 = _INV_MIN_COS if miss else t
+        q = (t if miss else inv_radius) * j4
+        q = -q if miss else q
+        j2 = hu * q
+        j3 = hv * q
+        X[0, k] = hw * j2
+        X[1, k] = hw * j3
+        X[2, k] = j2
+        X[3, k] = j3
+        X[4, k] = -j4 if miss else j4
+        X[5, k] = -lam + (hrho - R) / MIN_COS if miss else -lam
+        X[6, k] = c
+
+
+@kernel
+def _figures(
+    P: np.ndarray, D: np.ndarray, p: np.ndarray, B: np.ndarray, R: float, radial: np.ndarray, face: np.ndarray
+) -> None:
+    """:func:`evaluate`'s ``radial`` ``(n,)`` (m) and ``face`` ``(n,)`` of every point."""
+    b00, b01, b02 = B[0, 0], B[0, 1], B[0, 2]
+    b10, b11, b12 = B[1, 0], B[1, 1], B[1, 2]
+    p0, p1, p2 = p[0], p[1], p[2]  # hoisted: the loop then vectorises
+    for i in range(P.shape[0]):
+        y0, y1, y2 = P[i, 0] - p0, P[i, 1] - p1, P[i, 2] - p2
+        uu = b00 * y0 + b01 * y1 + b02 * y2
+        vv = b10 * y0 + b11 * y1 + b12 * y2
+        x0, x1, x2 = D[i, 0], D[i, 1], D[i, 2]
+        a1 = b00 * x0 + b01 * x1 + b02 * x2
+        a2 = b10 * x0 + b11 * x1 + b12 * x2
+        rho = math.sqrt(uu * uu + vv * vv)
+        radial[i] = rho - R
+        face[i] = (uu * a1 + vv * a2) / max(rho, 1e-300)
 
 
 @kernel
@@ -86,105 +218,57 @@ def evaluate(
     weighted = w.shape[0] > 0
     a00 = a01 = a02 = a03 = a04 = a11 = a12 = a13 = a14 = a22 = a23 = a24 = a33 = a34 = a44 = 0.0
     g0 = g1 = g2 = g3 = g4 = 0.0
-    j0 = j1 = j2 = j3 = j4 = 0.0
-    sw = 1.0
-    inv_radius = 1.0 / max(abs(R), 1e-300)
     cost = 0.0
-    X = np.empty((6, _BLOCK))  # one block's weighted rows: the sums in a second, short loop
+    S = np.empty((6, _BLOCK))  # one block's points and rays, structure of arrays
+    X = np.empty((7, _BLOCK))  # one block's rows
+    if figures and rays:
+        _figures(P, D, p, B, R, radial, face)
     for start in range(0, n, _BLOCK):
         stop = min(start + _BLOCK, n)
-        for i in range(start, stop):
-            y0, y1, y2 = P[i, 0] - p[0], P[i, 1] - p[1], P[i, 2] - p[2]
-            uu = B[0, 0] * y0 + B[0, 1] * y1 + B[0, 2] * y2
-            vv = B[1, 0] * y0 + B[1, 1] * y1 + B[1, 2] * y2
-            ww = B[2, 0] * y0 + B[2, 1] * y1 + B[2, 2] * y2
-            if not rays:
-                rho = math.sqrt(uu * uu + vv * vv)
-                r = rho - R
-                c = 1.0
-                if jacobian:
-                    q = -1.0 / max(rho, 1e-300)
-                    j2 = uu * q
-                    j3 = vv * q
-                    j0 = ww * j2
-                    j1 = ww * j3
-                    j4 = -1.0
-            else:
-                x0, x1, x2 = D[i, 0], D[i, 1], D[i, 2]
-                a1 = B[0, 0] * x0 + B[0, 1] * x1 + B[0, 2] * x2
-                a2 = B[1, 0] * x0 + B[1, 1] * x1 + B[1, 2] * x2
-                a3 = B[2, 0] * x0 + B[2, 1] * x1 + B[2, 2] * x2
-                if figures:
-                    rho = math.sqrt(uu * uu + vv * vv)
-                    radial[i] = rho - R
-                    face[i] = (uu * a1 + vv * a2) / max(rho, 1e-300)
-                aa = a1 * a1 + a2 * a2
-                bb = uu * a1 + vv * a2
-                cc = uu * uu + vv * vv - R * R
-                disc = bb * bb - aa * cc
-                root = math.sqrt(abs(disc))
-                miss = disc < 0.0
-                if miss:  # the ray's closest approach to the axis
-                    lam = -bb / max(aa, 1e-300)
-                elif bb < 0.0:
-                    den = root - bb
-                    lam = cc / (den if den != 0.0 else 1e-300)
-                else:
-                    lam = -(bb + root) / max(aa, 1e-300)
-                hu, hv, hw = uu + lam * a1, vv + lam * a2, ww + lam * a3
-                r = -lam
-                if miss:  # continuous at tangency: -lam + (distance - R) / MIN_COS
-                    hrho = math.sqrt(hu * hu + hv * hv)
-                    c = MIN_COS
-                    r += (hrho - R) / MIN_COS
-                    inv = 1.0 / max(hrho, 1e-300)
-                else:  # on the surface: |(hu, hv)| = R and (hu, hv) . (a_1, a_2) = bb + lam aa = -root
-                    c = max(root * inv_radius, MIN_COS)
-                    inv = inv_radius
-                if jacobian:  # d(-lam) = d(radial at the hit) / -(n . u), n . u < 0 at an entry; a miss the opposite
-                    j4 = 1.0 / c
-                    q = inv * j4
-                    if miss:
-                        q = -q
-                        j4 = -j4
-                    j2 = hu * q
-                    j3 = hv * q
-                    j0 = hw * j2
-                    j1 = hw * j3
-            res[i] = r
-            cos[i] = c
-            if weighted:
-                sw = math.sqrt(w[i])
-                r = r * sw
+        m = stop - start
+        for k in range(m):
+            S[0, k], S[1, k], S[2, k] = P[start + k, 0], P[start + k, 1], P[start + k, 2]
+        if rays:
+            for k in range(m):
+                S[3, k], S[4, k], S[5, k] = D[start + k, 0], D[start + k, 1], D[start + k, 2]
+            _range_rows(S, m, p, B, R, X)
+        else:
+            _radial_rows(S, m, p, B, R, X)
+        for k in range(m):
+            res[start + k], cos[start + k] = X[5, k], X[6, k]
+        if keep:
+            for k in range(m):
+                JT[0, start + k], JT[1, start + k], JT[2, start + k] = X[0, k], X[1, k], X[2, k]
+                JT[3, start + k], JT[4, start + k] = X[3, k], X[4, k]
+        if weighted:
+            _weigh(X, m, w, start)
+        if not jacobian:
+            for k in range(m):
+                cost += X[5, k] * X[5, k]
+            continue
+        for k in range(m):
+            j0, j1, j2, j3, j4, r = X[0, k], X[1, k], X[2, k], X[3, k], X[4, k], X[5, k]
             cost += r * r
-            if jacobian:
-                if keep:
-                    JT[0, i], JT[1, i], JT[2, i], JT[3, i], JT[4, i] = j0, j1, j2, j3, j4
-                k = i - start
-                X[0, k], X[1, k], X[2, k], X[3, k], X[4, k], X[5, k] = j0 * sw, j1 * sw, j2 * sw, j3 * sw, j4 * sw, r
-        if jacobian:
-            for k in range(stop - start):
-                j0, j1, j2, j3, j4, r = X[0, k], X[1, k], X[2, k], X[3, k], X[4, k], X[5, k]
-                g0 += j0 * r
-                g1 += j1 * r
-                g2 += j2 * r
-                g3 += j3 * r
-                g4 += j4 * r
-                a00 += j0 * j0
-                a01 += j0 * j1
-                a02 += j0 * j2
-                a03 += j0 * j3
-                a04 += j0 * j4
-                a11 += j1 * j1
-                a12 += j1 * j2
-                a13 += j1 * j3
-                a14 += j1 * j4
-                a22 += j2 * j2
-                a23 += j2 * j3
-                a24 += j2 * j4
-                a33 += j3 * j3
-                a34 += j3 * j4
-                a44 += j4 * j4
+            g0 += j0 * r
+            g1 += j1 * r
+            g2 += j2 * r
+            g3 += j3 * r
+            g4 += j4 * r
+            a00 += j0 * j0
+            a01 += j0 * j1
+            a02 += j0 * j2
+            a03 += j0 * j3
+            a04 += j0 * j4
+            a11 += j1 * j1
+            a12 += j1 * j2
+            a13 += j1 * j3
+            a14 += j1 * j4
+            a22 += j2 * j2
+            a23 += j2 * j3
+            a24 += j2 * j4
+            a33 += j3 * j3
+            a34 += j3 * j4
+            a44 += j4 * j4
     A = np.empty((5, 5))
     A[0, 0], A[0, 1], A[0, 2], A[0, 3], A[0, 4] = a00, a01, a02, a03, a04
     A[1, 0], A[1, 1], A[1, 2], A[1, 3], A[1, 4] = a01, a11, a12, a13, a14

@@ -11,7 +11,11 @@ the inliers, with rounds of noise-model weights refreshed from the estimate for 
 Stopping rule of a solve: the relative gradient ``max_k |J_k . r| / (|J_k| |r|)`` below ``GTOL``
 (MINPACK's and SciPy's default), or an undamped (Gauss-Newton-like) step below ``XTOL`` of the scale
 with a relative cost change below ``FTOL``, or, when no step lowers the cost any more, a relative
-gradient below ``COST_GTOL``: the cost is then flat to rounding along every step LM can take.
+gradient below ``COST_GTOL``: the cost is then flat to rounding along every step LM can take. The same
+minimum is also taken after :data:`SETTLED` steps in a row that change the cost by at most ``FTOL`` of it at a
+relative gradient below ``COST_GTOL``: at a minimum flat to rounding, whether a trial step's cost comes out a
+hair below the current one is a coin flip of the summation order, and a solve that keeps taking such steps
+with damping above the Gauss-Newton range would otherwise spend its whole budget there.
 
 A solve may also be told to give up when it has *stalled*: :data:`STALL` steps in a row lower the cost by at
 most ``FTOL`` of it while the relative gradient exceeds ``COST_GTOL``. A linearisation that is the cost's
@@ -55,6 +59,8 @@ COST_GTOL = 1e-7
 WEIGHT_ROUNDS = 30
 #: Flat steps in a row at a relative gradient above ``COST_GTOL`` after which a solve told to has stalled.
 STALL = 3
+#: Flat steps in a row at a relative gradient below ``COST_GTOL`` after which a solve stops at a minimum ("cost").
+SETTLED = 3
 
 _NONE3, _NONE1, _NONE5 = np.empty((0, 3)), np.empty(0), np.empty((5, 0))
 _SINGULAR = (
@@ -128,7 +134,7 @@ class Lm:
         cost, A, g, basis = self.evaluate(p, d, R)
         m = len(self.P)
         lam = 1e-4
-        stalled = 0
+        stalled = settled = 0
         for it in range(max_iterations + 1):
             diag = np.maximum(np.diag(A), 1e-300)
             rel_g = float(np.max(np.abs(g) / np.sqrt(diag * max(cost, 1e-300)))) if cost > 0 else 0.0
@@ -169,6 +175,9 @@ class Lm:
             stalled = stalled + 1 if flat and rel_g > COST_GTOL else 0
             if stall is not None and stalled >= stall:  # the linearisation does not describe the cost
                 return p, d, R, it + 1, None, rel_g, (cost, A)
+            settled = settled + 1 if flat and rel_g <= COST_GTOL else 0
+            if settled >= SETTLED:  # a minimum flat to rounding (module docstring)
+                return p, d, R, it + 1, "cost", rel_g, (cost, A)
         raise AssertionError("unreachable")  # pragma: no cover
 
     def _run_compiled(self, p, d, R, max_iterations, gtol, xtol, ftol, stall):
@@ -193,7 +202,7 @@ class Lm:
         cost = float(cost)
         exact = n * (1e-13 * self.scale) ** 2
         lam = 1e-4
-        stalled = 0
+        stalled = settled = 0
         for it in range(max_iterations + 1):
             c = max(cost, 1e-300)
             rel_g = max(abs(gk) / math.sqrt(max(ak, 1e-300) * c) for gk, ak in zip(g.tolist(), A.diagonal().tolist()))
@@ -233,6 +242,9 @@ class Lm:
             stalled = stalled + 1 if flat and rel_g > COST_GTOL else 0
             if stall is not None and stalled >= stall:  # the linearisation does not describe the cost
                 return p, d, R, it + 1, None, rel_g, (cost, A)
+            settled = settled + 1 if flat and rel_g <= COST_GTOL else 0
+            if settled >= SETTLED:  # a minimum flat to rounding (module docstring)
+                return p, d, R, it + 1, "cost", rel_g, (cost, A)
         raise AssertionError("unreachable")  # pragma: no cover
 
 

@@ -114,15 +114,5 @@ def damped_step(
     t = (ref[0] - q[0]) * d[0] + (ref[1] - q[1]) * d[1] + (ref[2] - q[2]) * d[2]
     for i in range(3):
         q[i] = q[i] + t * d[i]
-    E = np.empty((3, 3))  # basis_rows(d), inline
-    x, y, z = d[0], d[1], d[2]
-    if abs(x) < 0.9:
-        a, b, c = 0.0, z, -y
-    else:
-        a, b, c = -z, 0.0, x
-    nrm = math.sqrt(a * a + b * b + c * c)
-    a, b, c = a / nrm, b / nrm, c / nrm
-    E[0, 0], E[0, 1], E[0, 2] = a, b, c
-    E[1, 0], E[1, 1], E[1, 2] = y * c - z * b, z * a - x * c, x * b - y * a
-    E[2, 0], E[2, 1], E[2, 2] = x, y, z
+    E = basis_rows(d)
     return q, E, R + step[4], step, 0

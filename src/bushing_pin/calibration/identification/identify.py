@@ -57,9 +57,11 @@ def kabsch(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     """Rigid transform (4x4) ``T`` minimising ``sum |T a_k - b_k|^2`` for point sets ``(N, 3)``."""
     ca, cb = A.mean(0), B.mean(0)
     U, _, Vt = np.linalg.svd((A - ca).T @ (B - cb))
-    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ U.T))])
+    V = Vt.T
+    (a, b, c), (d, e, f), (g, h, i) = (V @ U.T).tolist()  # orthogonal: det +-1, the closed form's sign is exact
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
     T = np.eye(4)
-    T[:3, :3] = Vt.T @ D @ U.T
+    T[:3, :3] = (V * np.array([1.0, 1.0, 1.0 if det > 0 else -1.0])) @ U.T  # V diag(1, 1, sign det) U^T
     T[:3, 3] = cb - T[:3, :3] @ ca
     return T
 

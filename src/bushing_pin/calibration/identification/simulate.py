@@ -8,6 +8,7 @@ distance layouts read the tool point off that frame.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 
@@ -52,11 +53,17 @@ class Spreads:
 
     def vector(self, layout: ParameterLayout) -> np.ndarray:
         """Spread of every parameter of ``layout``, shape ``(size,)``."""
-        return np.array([getattr(self, f"{g}_{u}") for g, u in zip(layout.groups, layout.units)])
+        return _spread_vector(self, layout).copy()
 
     def to_dict(self) -> dict[str, float]:
         """JSON-ready (SI)."""
         return asdict(self)
+
+
+@functools.lru_cache(maxsize=64)
+def _spread_vector(spreads: Spreads, layout: ParameterLayout) -> np.ndarray:
+    """:meth:`Spreads.vector`, built once per spreads and layout (a Monte Carlo draws thousands of robots)."""
+    return np.array([getattr(spreads, f"{g}_{u}") for g, u in zip(layout.groups, layout.units)])
 
 
 @dataclass(frozen=True)

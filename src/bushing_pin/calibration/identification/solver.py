@@ -13,6 +13,7 @@ decreasing by ``ftol``).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -184,7 +185,7 @@ def normal_lm(
         if nfev >= max_nfev:
             break
         try:
-            hs = np.linalg.solve(As + lam * np.eye(est.size), -gs)
+            hs = np.linalg.solve(As if lam == 0.0 else As + lam * np.eye(est.size), -gs)
         except np.linalg.LinAlgError:
             lam = max(10.0 * lam, 1e-6)
             if lam > 1e12:
@@ -198,7 +199,8 @@ def normal_lm(
         cost_new = cost_of(r_new, xb + h)
         actual = cost - cost_new
         small = abs(actual) <= tol * cost and 0.0 <= predicted <= tol * cost
-        tiny = float(np.linalg.norm(hs)) <= tol * float(np.linalg.norm(s * xb))
+        sx = s * xb
+        tiny = math.sqrt(float(hs @ hs)) <= tol * math.sqrt(float(sx @ sx))  # np.linalg.norm's arithmetic
         if actual >= 0.0:
             xb, x, r, J, cost, fresh = xb + h, x_new, r_new, J_new, cost_new, True
             lam = 0.0 if lam <= 1e-6 or actual > 0.75 * predicted else lam
