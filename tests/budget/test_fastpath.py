@@ -411,20 +411,11 @@ def test_compliance_geometry_and_sag_match_reference(prepared, u, w) -> None:
     The same products and sums in another order (one Jacobian pass for both hooks, the segments' frames
     together, ``J (c J^T w)`` for ``(J c J^T) w``): rounding, ~1e-16 relative; 1e-12 relative leaves 1e4.
     """
-    from bushing_pin.load.stiffness import compliance_geometry
+    from tests.load.test_compliance_jit import assert_compliance_matches_reference
 
-    arm, stiff = prepared.nominal, prepared.stiffness
+    arm, stiff = prepared.nominal, prepared.stiffness  # the FEA-matched stiffness the trial uses
     q = arm.lower + np.asarray(u) * (arm.upper - arm.lower)
-    W = np.asarray(w).reshape(2, 6)
-    fast = compliance_geometry(arm, q)
-    fast_sag = stiff.deflection(arm, q, W)
-    with fastpath.reference():
-        ref = compliance_geometry(arm, q)
-        ref_sag = stiff.deflection(arm, q, W)
-    for name in ("joint_jacobian", "segment_jacobians", "segment_lengths", "segment_axes", "segment_tips"):
-        a, b = getattr(fast, name), getattr(ref, name)
-        np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * max(1.0, np.abs(b).max()), err_msg=name)
-    np.testing.assert_allclose(fast_sag, ref_sag, rtol=0, atol=1e-12 * max(np.abs(ref_sag).max(), 1e-300))
+    assert_compliance_matches_reference(arm, stiff, q, np.asarray(w).reshape(2, 6))
 
 
 def test_compliance_geometry_refuses_a_negative_boom_like_the_reference(prepared) -> None:

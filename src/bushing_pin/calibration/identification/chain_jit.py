@@ -31,6 +31,19 @@ from bushing_pin.jit import kernel
 
 
 @kernel
+def _placed(j, BR, Bt, TR, Tt, MR, Mt, outR, outt):
+    """``outR, outt`` = (the base if ``j < 0``, else joint ``j``'s frame after its motion) times ``(MR, Mt)``."""
+    for a in range(3):
+        pt = Bt[a] if j < 0 else Tt[j, a]
+        r0 = BR[a, 0] if j < 0 else TR[j, a, 0]
+        r1 = BR[a, 1] if j < 0 else TR[j, a, 1]
+        r2 = BR[a, 2] if j < 0 else TR[j, a, 2]
+        for b in range(3):
+            outR[a, b] = r0 * MR[0, b] + r1 * MR[1, b] + r2 * MR[2, b]
+        outt[a] = pt + (r0 * Mt[0] + r1 * Mt[1] + r2 * Mt[2])
+
+
+@kernel
 def chain_pass(
     x: np.ndarray,
     theta: np.ndarray,
@@ -161,8 +174,6 @@ def chain_pass(
     revolute = np.empty(n, np.bool_)
     for k in range(n):
         revolute[k] = axes[k, 3] != 0.0 or axes[k, 4] != 0.0 or axes[k, 5] != 0.0
-    PR = np.empty((3, 3))
-    Pt = np.empty(3)
     FR = np.empty((3, 3))
     Ft = np.empty(3)
     E = np.empty((3, 3))
@@ -170,16 +181,7 @@ def chain_pass(
     Tt = np.empty((n, 3))
     for i in range(N):
         for k in range(n):
-            j = parents[k]
-            for a in range(3):
-                Pt[a] = Bt[a] if j < 0 else Tt[j, a]
-                for b in range(3):
-                    PR[a, b] = BR[a, b] if j < 0 else TR[j, a, b]
-            # F = T_parent M_k
-            for a in range(3):
-                for b in range(3):
-                    FR[a, b] = PR[a, 0] * MR[k, 0, b] + PR[a, 1] * MR[k, 1, b] + PR[a, 2] * MR[k, 2, b]
-                Ft[a] = Pt[a] + (PR[a, 0] * Mt[k, 0] + PR[a, 1] * Mt[k, 1] + PR[a, 2] * Mt[k, 2])
+            _placed(parents[k], BR, Bt, TR, Tt, MR[k], Mt[k], FR, Ft)  # F = T_parent M_k
             # T = F exp(S theta): a rotation about w (revolute) or a translation along v (prismatic)
             th = theta[i, k]
             if revolute[k]:
@@ -215,15 +217,7 @@ def chain_pass(
                 tw_v[1, col] += Ft[2] * w0 - Ft[0] * w2
                 tw_v[2, col] += Ft[0] * w1 - Ft[1] * w0
         for m in range(M):
-            j = marker_joint[m]
-            for a in range(3):
-                Pt[a] = Bt[a] if j < 0 else Tt[j, a]
-                for b in range(3):
-                    PR[a, b] = BR[a, b] if j < 0 else TR[j, a, b]
-            for a in range(3):
-                for b in range(3):
-                    R[i, m, a, b] = PR[a, 0] * TmR[m, 0, b] + PR[a, 1] * TmR[m, 1, b] + PR[a, 2] * TmR[m, 2, b]
-                p[i, m, a] = Pt[a] + (PR[a, 0] * Tmt[m, 0] + PR[a, 1] * Tmt[m, 1] + PR[a, 2] * Tmt[m, 2])
+            _placed(marker_joint[m], BR, Bt, TR, Tt, TmR[m], Tmt[m], R[i, m], p[i, m])
             if not jacobian:
                 continue
             p0, p1, p2 = p[i, m, 0], p[i, m, 1], p[i, m, 2]
@@ -243,10 +237,11 @@ def chain_pass(
                     for col in range(common):
                         J_rot[i, m, a, col] = tw_w[a, col] * on[col]
             off = common + tool_size * m
-            if tool_size == 3:
+            if tool_size == 3:  # the parent frame's rotation
+                j = marker_joint[m]
                 for a in range(3):
                     for b in range(3):
-                        J_point[i, m, a, off + b] = PR[a, b]
+                        J_point[i, m, a, off + b] = BR[a, b] if j < 0 else TR[j, a, b]
             else:
                 for a in range(3):
                     for c in range(6):
